@@ -1,0 +1,189 @@
+import json
+import pickle
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from yadecal.config import (
+    COHESION_PARAMETERS,
+    MATERIAL_PARAMETERS,
+    Config,
+    ConfigError,
+    ParameterRange,
+    load_config,
+    parse_config,
+)
+
+BAD_CONFIGS = sorted((Path(__file__).parent / "bad_configs").glob("*.toml"))
+
+# Solid fraction 450 * (4/3)pi(1 mm)^3 / (15 mm)^3 = 0.559, and the largest diameter,
+# 2.4 mm (2.6 mm with the default fuzz), stays below 15 mm / 5.
+MINIMAL = """\
+[box]
+length = 0.015
+width = 0.015
+height = 0.015
+
+[particles]
+count = 450
+radius = 0.001
+radius_rel_fuzz = 0.2
+density = 2600
+
+[material]
+young = 5e7
+friction_deg = 25
+
+[shear]
+normal_stresses = [10e3, 20e3, 30e3]
+velocity = 0.02
+displacement = 0.002
+"""
+
+FULL = (
+    MINIMAL
+    + """
+[yade]
+executable = "yade-2023"
+threads = 4
+
+[target]
+phi_deg = 31
+c_pa = 1500
+phi_tol_deg = 0.5
+c_tol_pa = 100
+strength = "residual"
+
+[calibration]
+method = "joint"
+
+[calibration.parameters.friction_deg]
+start = 25
+min = 10
+max = 40
+
+[calibration.parameters.cohesion]
+start = 0
+min = 0
+max = 5000
+
+[executor]
+kind = "dask"
+address = "tcp://scheduler:8786"
+"""
+)
+
+
+@pytest.fixture
+def minimal(tmp_path) -> Config:
+    path = tmp_path / "minimal.toml"
+    path.write_text(MINIMAL)
+    return load_config(path)
+
+
+@pytest.fixture
+def full() -> Config:
+    return parse_config(tomllib.loads(FULL), "full.toml")
+
+
+def test_minimal_config_fills_in_defaults(minimal):
+    assert minimal.yade.executable == "yade"
+    assert (minimal.yade.threads, minimal.yade.timeout_s) == (1, 1800.0)
+    assert minimal.material.poisson == 0.3
+    assert minimal.material.normal_cohesion == minimal.material.shear_cohesion == 0.0
+    assert (minimal.material.rolling_eta, minimal.material.rolling_stiffness) == (0.0, 2.0)
+    assert minimal.walls.friction_deg == 0.0
+    shear = minimal.shear
+    assert (shear.repeats, shear.seed, shear.log_points) == (1, 1, 100)
+    assert (shear.damping, shear.timestep_safety) == (0.2, 0.5)
+    assert minimal.target is None and minimal.calibration is None
+    assert (minimal.executor.kind, minimal.executor.jobs, minimal.executor.address) == (
+        "local",
+        None,
+        None,
+    )
+
+
+def test_integers_become_floats_where_numbers_are_expected(minimal):
+    assert type(minimal.particles.density) is float
+    assert minimal.shear.normal_stresses == (10e3, 20e3, 30e3)
+    assert type(minimal.particles.count) is int
+
+
+def test_fuzz_defaults_when_omitted():
+    data = tomllib.loads(MINIMAL.replace("radius_rel_fuzz = 0.2\n", ""))
+    assert parse_config(data, "x.toml").particles.radius_rel_fuzz == 0.3
+
+
+def test_full_config(full):
+    assert full.source == "full.toml"
+    assert full.target.strength == "residual"
+    assert full.calibration.method == "joint"
+    assert full.calibration.max_simulations == 300
+    assert full.calibration.parameters == (
+        ParameterRange("friction_deg", 25.0, 10.0, 40.0),
+        ParameterRange("cohesion", 0.0, 0.0, 5000.0),
+    )
+    assert full.executor.address == "tcp://scheduler:8786"
+
+
+def test_with_material_replaces_values_and_keeps_the_original(minimal):
+    changed = minimal.with_material(friction_deg=30, cohesion=500)
+    assert changed.material.friction_deg == 30.0
+    assert changed.material.normal_cohesion == changed.material.shear_cohesion == 500.0
+    assert minimal.material.friction_deg == 25.0
+    assert changed.box == minimal.box
+
+
+def test_with_material_rejects_unknown_and_conflicting_names(minimal):
+    with pytest.raises(ValueError, match="did you mean 'friction_deg'"):
+        minimal.with_material(friction=30)
+    with pytest.raises(ValueError, match="normal_cohesion"):
+        minimal.with_material(cohesion=1, normal_cohesion=2)
+
+
+def test_to_dict_round_trips_through_parse_config(minimal, full):
+    for config in (minimal, full):
+        data = config.to_dict()
+        json.dumps(data)
+        assert parse_config(data, config.source) == config
+    assert "target" not in minimal.to_dict()
+    assert "address" not in minimal.to_dict()["executor"]
+
+
+def test_parameter_names():
+    assert "friction_deg" in MATERIAL_PARAMETERS and "cohesion" in MATERIAL_PARAMETERS
+    assert COHESION_PARAMETERS <= set(MATERIAL_PARAMETERS)
+
+
+def test_error_format_and_pickling():
+    err = ConfigError("a.toml", "box.length", "expected a number > 0, got -1")
+    assert str(err) == "a.toml: box.length: expected a number > 0, got -1"
+    copy = pickle.loads(pickle.dumps(err))
+    assert (copy.source, copy.key, copy.message) == (err.source, err.key, err.message)
+
+
+def test_unreadable_file_is_reported_on_file_key(tmp_path):
+    with pytest.raises(ConfigError) as caught:
+        load_config(tmp_path / "missing.toml")
+    assert caught.value.key == "(file)"
+
+
+def test_corpus_is_large_enough():
+    assert len(BAD_CONFIGS) >= 35
+
+
+@pytest.mark.parametrize("path", BAD_CONFIGS, ids=lambda path: path.stem)
+def test_bad_config_names_the_key(path):
+    """Files start with '# expect: KEY', optionally '# message: TEXT' the message contains."""
+    header = dict(
+        line[2:].split(": ", 1) for line in path.read_text().splitlines() if line.startswith("# ")
+    )
+    with pytest.raises(ConfigError) as caught:
+        load_config(path)
+    err = caught.value
+    assert err.key == header["expect"]
+    assert str(err).startswith(f"{path}: ")
+    assert "\n" not in str(err)
+    assert header.get("message", "") in err.message

@@ -1,0 +1,447 @@
+"""Load a calibration config from TOML into validated, frozen dataclasses.
+
+The schema lives in the section dataclasses themselves: every TOML key is a field whose
+metadata holds its check, so names, defaults, checks and error messages cannot drift apart.
+Validation stops at the first mistake and reports it as one line naming file, key and fix.
+"""
+
+import difflib
+import math
+import os
+import tomllib
+from dataclasses import MISSING, dataclass, field, fields, replace
+
+_MAX_FILL = 0.64  # random close packing: a denser cloud cannot be generated
+_MIN_FILL = 0.40  # below this the settled sample does not reach far enough past the shear plane
+_MIN_SIDES_PER_DIAMETER = 5  # fewer particles across a side than this and wall effects dominate
+
+
+class ConfigError(Exception):
+    """One mistake in a config: names the file, the dotted key and what is expected."""
+
+    def __init__(self, source: str, key: str, message: str):
+        # All three go to Exception so the error pickles (it may cross process boundaries).
+        super().__init__(source, key, message)
+        self.source = source
+        self.key = key
+        self.message = message
+
+    def __str__(self) -> str:
+        return f"{self.source}: {self.key}: {self.message}"
+
+
+class _Invalid(Exception):
+    """Raised by checks, which do not know the file; parse_config adds it."""
+
+    def __init__(self, key: str, message: str):
+        super().__init__(key, message)
+        self.key = key
+        self.message = message
+
+
+def _found(value: object) -> str:
+    """Describe a TOML value the way the user wrote it, short enough for one line."""
+    if isinstance(value, bool):
+        return f"boolean {str(value).lower()}"
+    kind = {str: "string", int: "integer", float: "float", list: "array", dict: "table"}
+    text = repr(value)
+    if len(text) > 40:
+        text = text[:37] + "..."
+    return f"{kind.get(type(value), type(value).__name__)} {text}"
+
+
+def _did_you_mean(word: object, options) -> str:
+    close = difflib.get_close_matches(word, list(options), n=1) if isinstance(word, str) else []
+    return f"; did you mean '{close[0]}'?" if close else ""
+
+
+def _suggest(word: object, options) -> str:
+    """Point at the closest valid name, or list them all when none is close."""
+    return _did_you_mean(word, options) or "; expected one of: " + ", ".join(options)
+
+
+@dataclass(frozen=True)
+class _Number:
+    """A finite int or float (never a bool) in an interval; hi requires lo."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    integer: bool = False
+
+    def describe(self) -> str:
+        noun = "an integer" if self.integer else "a number"
+        if self.lo is None:
+            return noun
+        if self.hi is None:
+            return f"{noun} {'>' if self.lo_open else '>='} {self.lo:g}"
+        left = "(" if self.lo_open else "["
+        right = ")" if self.hi_open else "]"
+        return f"{noun} in {left}{self.lo:g}, {self.hi:g}{right}"
+
+    def contains(self, value: float) -> bool:
+        above = self.lo is None or (value > self.lo if self.lo_open else value >= self.lo)
+        below = self.hi is None or (value < self.hi if self.hi_open else value <= self.hi)
+        return above and below
+
+    def __call__(self, value: object, key: str) -> float | int:
+        kinds = int if self.integer else (int, float)
+        if isinstance(value, bool) or not isinstance(value, kinds):
+            raise _Invalid(key, f"expected {self.describe()}, got {_found(value)}")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise _Invalid(key, f"expected a finite number, got {_found(value)}")
+        if not self.contains(value):
+            raise _Invalid(key, f"expected {self.describe()}, got {value:g}")
+        return value if self.integer else float(value)
+
+
+@dataclass(frozen=True)
+class _NumberList:
+    """A non-empty array of distinct numbers, each passing `item`."""
+
+    item: _Number
+
+    def describe(self) -> str:
+        return f"a non-empty array of distinct values, each {self.item.describe()}"
+
+    def __call__(self, value: object, key: str) -> tuple[float, ...]:
+        if not isinstance(value, list) or not value:
+            raise _Invalid(key, f"expected {self.describe()}, got {_found(value)}")
+        items = []
+        for index, element in enumerate(value):
+            try:
+                items.append(self.item(element, key))
+            except _Invalid as err:
+                raise _Invalid(key, f"element {index}: {err.message}") from None
+        for index, item in enumerate(items):
+            if item in items[:index]:
+                raise _Invalid(key, f"expected distinct values, got {item:g} twice")
+        return tuple(items)
+
+
+@dataclass(frozen=True)
+class _Choice:
+    options: tuple[str, ...]
+
+    def describe(self) -> str:
+        return "one of " + ", ".join(f"'{option}'" for option in self.options)
+
+    def __call__(self, value: object, key: str) -> str:
+        if value not in self.options:
+            hint = _did_you_mean(value, self.options)
+            raise _Invalid(key, f"expected {self.describe()}, got {_found(value)}{hint}")
+        return value
+
+
+class _Text:
+    def describe(self) -> str:
+        return "a string"
+
+    def __call__(self, value: object, key: str) -> str:
+        if not isinstance(value, str):
+            raise _Invalid(key, f"expected a string, got {_found(value)}")
+        return value
+
+
+class _ParameterTables:
+    """[calibration.parameters.NAME] tables, NAME being a calibratable material key."""
+
+    def describe(self) -> str:
+        return "at least one [calibration.parameters.NAME] table with start, min, max"
+
+    def __call__(self, value: object, key: str) -> tuple["ParameterRange", ...]:
+        if not isinstance(value, dict) or not value:
+            raise _Invalid(key, f"expected {self.describe()}, got {_found(value)}")
+        ranges = []
+        for name, table in value.items():
+            if name not in MATERIAL_PARAMETERS:
+                hint = _suggest(name, MATERIAL_PARAMETERS)
+                raise _Invalid(f"{key}.{name}", f"not a calibratable material parameter{hint}")
+            ranges.append(_section(ParameterRange, table, f"{key}.{name}", name=name))
+        return tuple(ranges)
+
+
+_FINITE = _Number()
+_POSITIVE = _Number(0, lo_open=True)
+_NON_NEGATIVE = _Number(0)
+_ANGLE = _Number(0, 89)
+_UNIT = _Number(0, 1, lo_open=True)  # (0, 1]
+_FRACTION = _Number(0, 1, hi_open=True)  # [0, 1)
+_COUNT = _Number(1, integer=True)
+
+
+def _key(check, default=MISSING):
+    """Declare a TOML key: required unless a default is given."""
+    return field(default=default, metadata={"check": check})
+
+
+@dataclass(frozen=True, kw_only=True)
+class YadeSection:
+    executable: str = _key(_Text(), "yade")
+    threads: int = _key(_COUNT, 1)
+    timeout_s: float = _key(_POSITIVE, 1800.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class BoxSection:
+    """Inner size of the shear box (m); height spans both halves, the shear plane is at half."""
+
+    length: float = _key(_POSITIVE)
+    width: float = _key(_POSITIVE)
+    height: float = _key(_POSITIVE)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ParticlesSection:
+    count: int = _key(_COUNT)
+    radius: float = _key(_POSITIVE)  # mean radius (m)
+    radius_rel_fuzz: float = _key(_FRACTION, 0.3)
+    density: float = _key(_POSITIVE)  # kg/m3
+
+
+@dataclass(frozen=True, kw_only=True)
+class MaterialSection:
+    """Contact micro-parameters, the quantities calibration adjusts."""
+
+    young: float = _key(_POSITIVE)  # contact modulus (Pa)
+    poisson: float = _key(_UNIT, 0.3)  # ks/kn, not the bulk Poisson ratio
+    friction_deg: float = _key(_ANGLE)
+    normal_cohesion: float = _key(_NON_NEGATIVE, 0.0)  # Pa
+    shear_cohesion: float = _key(_NON_NEGATIVE, 0.0)  # Pa
+    rolling_eta: float = _key(_NON_NEGATIVE, 0.0)  # 0 = no rolling resistance
+    rolling_stiffness: float = _key(_POSITIVE, 2.0)  # YADE alphaKr
+
+
+@dataclass(frozen=True, kw_only=True)
+class WallsSection:
+    friction_deg: float = _key(_ANGLE, 0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ShearSection:
+    normal_stresses: tuple[float, ...] = _key(_NumberList(_POSITIVE))  # Pa
+    repeats: int = _key(_COUNT, 1)
+    seed: int = _key(_Number(0, integer=True), 1)
+    velocity: float = _key(_POSITIVE)  # m/s
+    displacement: float = _key(_POSITIVE)  # m of travel
+    damping: float = _key(_FRACTION, 0.2)
+    timestep_safety: float = _key(_UNIT, 0.5)
+    log_points: int = _key(_Number(10, integer=True), 100)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TargetSection:
+    """Measured Mohr-Coulomb envelope the simulations must reproduce, within tolerances."""
+
+    phi_deg: float = _key(_Number(0, 90, lo_open=True, hi_open=True))
+    c_pa: float = _key(_NON_NEGATIVE)
+    phi_tol_deg: float = _key(_POSITIVE)
+    c_tol_pa: float = _key(_POSITIVE)
+    strength: str = _key(_Choice(("peak", "residual")), "peak")
+
+
+@dataclass(frozen=True)
+class ParameterRange:
+    name: str
+    start: float = _key(_FINITE)
+    min: float = _key(_FINITE)
+    max: float = _key(_FINITE)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CalibrationSection:
+    method: str = _key(_Choice(("staged", "joint")), "staged")
+    max_simulations: int = _key(_COUNT, 300)
+    parameters: tuple[ParameterRange, ...] = _key(_ParameterTables())
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExecutorSection:
+    kind: str = _key(_Choice(("local", "dask")), "local")
+    jobs: int | None = _key(_COUNT, None)  # None = number of cores
+    address: str | None = _key(_Text(), None)  # dask scheduler address
+
+
+_MATERIAL_DOMAINS = {f.name: f.metadata["check"] for f in fields(MaterialSection)}
+_MATERIAL_DOMAINS["cohesion"] = _MATERIAL_DOMAINS["normal_cohesion"]
+MATERIAL_PARAMETERS: tuple[str, ...] = tuple(_MATERIAL_DOMAINS)
+COHESION_PARAMETERS = frozenset({"normal_cohesion", "shear_cohesion", "cohesion"})
+
+
+@dataclass(frozen=True)
+class Config:
+    source: str
+    yade: YadeSection
+    box: BoxSection
+    particles: ParticlesSection
+    material: MaterialSection
+    walls: WallsSection
+    shear: ShearSection
+    target: TargetSection | None
+    calibration: CalibrationSection | None
+    executor: ExecutorSection
+
+    def with_material(self, **changes: float) -> "Config":
+        """Copy with material values replaced; "cohesion" sets both cohesions at once."""
+        values: dict[str, float] = {}
+        for name, value in changes.items():
+            if name not in MATERIAL_PARAMETERS:
+                hint = _suggest(name, MATERIAL_PARAMETERS)
+                raise ValueError(f"unknown material parameter {name!r}{hint}")
+            targets = ("normal_cohesion", "shear_cohesion") if name == "cohesion" else (name,)
+            for target in targets:
+                if target in values:
+                    raise ValueError(f"{name!r} sets {target!r}, which is also being changed")
+                values[target] = float(value)  # optimisers hand over numpy scalars
+        return replace(self, material=replace(self.material, **values))
+
+    def to_dict(self) -> dict:
+        """The config as TOML-shaped plain data, which parse_config accepts back."""
+        return {
+            f.name: _table(section)
+            for f in fields(self)
+            if f.name != "source" and (section := getattr(self, f.name)) is not None
+        }
+
+
+def _table(section) -> dict:
+    table = {}
+    for f in fields(section):
+        value = getattr(section, f.name)
+        if value is None:
+            continue
+        if f.name == "parameters":
+            value = {p.name: {"start": p.start, "min": p.min, "max": p.max} for p in value}
+        elif isinstance(value, tuple):
+            value = list(value)
+        table[f.name] = value
+    return table
+
+
+_SECTIONS = {
+    "yade": YadeSection,
+    "box": BoxSection,
+    "particles": ParticlesSection,
+    "material": MaterialSection,
+    "walls": WallsSection,
+    "shear": ShearSection,
+    "target": TargetSection,
+    "calibration": CalibrationSection,
+    "executor": ExecutorSection,
+}
+_REQUIRED_SECTIONS = {"box", "particles", "material", "shear"}
+_ABSENT_IS_NONE = {"target", "calibration"}  # the other optional sections take their defaults
+
+
+def _section(cls, table: object, key: str, **fixed):
+    """Build one dataclass from a TOML table, checking each key against its field."""
+    if not isinstance(table, dict):
+        raise _Invalid(key, f"expected a table, got {_found(table)}")
+    specs = {f.name: f for f in fields(cls) if "check" in f.metadata}
+    for name in table:
+        if name not in specs:
+            raise _Invalid(f"{key}.{name}", f"unknown key{_suggest(name, specs)}")
+    values = dict(fixed)
+    for name, spec in specs.items():
+        check = spec.metadata["check"]
+        if name in table:
+            values[name] = check(table[name], f"{key}.{name}")
+        elif spec.default is MISSING:
+            raise _Invalid(f"{key}.{name}", f"missing required key; expected {check.describe()}")
+    return cls(**values)
+
+
+def _check_calibration(config: Config) -> None:
+    calibration = config.calibration
+    if calibration is None:
+        return
+    if config.target is None:
+        raise _Invalid("target", "missing section [target], which [calibration] needs to aim at")
+    names = {p.name for p in calibration.parameters}
+    if "cohesion" in names and (clash := sorted(names & {"normal_cohesion", "shear_cohesion"})):
+        raise _Invalid(
+            "calibration.parameters.cohesion",
+            f"sets normal_cohesion and shear_cohesion together, so it cannot be calibrated "
+            f"alongside '{clash[0]}'",
+        )
+    for p in calibration.parameters:
+        key = f"calibration.parameters.{p.name}"
+        domain = _MATERIAL_DOMAINS[p.name]
+        for bound in ("min", "max"):
+            value = getattr(p, bound)
+            if not domain.contains(value):
+                raise _Invalid(
+                    f"{key}.{bound}",
+                    f"{value:g} is outside the domain of {p.name}, expected {domain.describe()}",
+                )
+        if not p.min < p.max:
+            raise _Invalid(key, f"inverted bounds: expected min < max, got {p.min:g} and {p.max:g}")
+        if not p.min <= p.start <= p.max:
+            raise _Invalid(
+                f"{key}.start", f"expected a number in [{p.min:g}, {p.max:g}], got {p.start:g}"
+            )
+
+
+def _check_geometry(config: Config) -> None:
+    box, particles = config.box, config.particles
+    diameter = 2 * particles.radius * (1 + particles.radius_rel_fuzz)
+    limit = min(box.length, box.width, box.height) / _MIN_SIDES_PER_DIAMETER
+    if diameter > limit:
+        raise _Invalid(
+            "particles.radius",
+            f"radius too large for the box: largest diameter {diameter:g} m exceeds "
+            f"{limit:g} m (1/{_MIN_SIDES_PER_DIAMETER} of the smallest box side)",
+        )
+    box_volume = box.length * box.width * box.height
+    particle_volume = 4 / 3 * math.pi * particles.radius**3
+    fill = particles.count * particle_volume / box_volume
+    if fill > _MAX_FILL:
+        most = math.floor(_MAX_FILL * box_volume / particle_volume)
+        raise _Invalid(
+            "particles.count",
+            f"more particles than fit in the box: solid fraction {fill:.3f} > {_MAX_FILL}, "
+            f"at most {most} particles fit",
+        )
+    if fill < _MIN_FILL:
+        least = math.ceil(_MIN_FILL * box_volume / particle_volume)
+        raise _Invalid(
+            "particles.count",
+            f"too few particles to fill the box up past the shear plane: solid fraction "
+            f"{fill:.3f} < {_MIN_FILL}, at least {least} particles needed",
+        )
+
+
+def parse_config(data: dict, source: str) -> Config:
+    """Validate already-parsed TOML (campaigns build it); raise ConfigError at the first mistake."""
+    try:
+        for name in data:
+            if name not in _SECTIONS:
+                raise _Invalid(name, f"unknown section{_suggest(name, _SECTIONS)}")
+        sections = {}
+        for name, cls in _SECTIONS.items():
+            if name in data:
+                sections[name] = _section(cls, data[name], name)
+            elif name in _REQUIRED_SECTIONS:
+                raise _Invalid(name, f"missing required section [{name}]")
+            else:
+                sections[name] = None if name in _ABSENT_IS_NONE else cls()
+        config = Config(source=source, **sections)
+        _check_calibration(config)
+        _check_geometry(config)
+    except _Invalid as err:
+        raise ConfigError(source, err.key, err.message) from None
+    return config
+
+
+def load_config(path: str | os.PathLike) -> Config:
+    """Read and validate a TOML config; file-level problems are reported on key "(file)"."""
+    source = str(path)
+    try:
+        with open(path, "rb") as file:
+            data = tomllib.load(file)
+    except OSError as err:
+        raise ConfigError(source, "(file)", f"cannot read: {err.strerror or err}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise ConfigError(source, "(file)", f"invalid TOML: {err}") from None
+    return parse_config(data, source)

@@ -1,0 +1,104 @@
+"""Render YADE scripts from the Jinja templates, with every config value as a Python literal.
+
+The `py` filter is the only way a value reaches a script: it accepts numbers, booleans,
+None, strings and lists of those, and writes `repr()` of them, so no config text can ever
+become code in a simulation script.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from importlib import resources
+
+import jinja2
+
+from yadecal import __version__
+from yadecal.config import Config
+
+SHEAR_TEMPLATE = "shear_box.py.j2"
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """Numerical settings of the test protocol that users rarely need to change."""
+
+    settle_damping: float = 0.8
+    settle_energy_ratio: float = 1e-3
+    settle_max_steps: int = 400_000
+    consolidate_rel_tol: float = 0.02
+    consolidate_unbalanced: float = 0.05
+    consolidate_max_steps: int = 300_000
+    cloud_packing: float = 0.3
+    min_cloud_packing: float = 0.18
+    servo_gain: float = 0.3
+    consolidate_max_speed: float = 0.05
+    shear_max_speed: float = 0.02
+    check_every: int = 200
+
+    @classmethod
+    def for_config(cls, config: Config) -> Protocol:
+        """Servo speed limits follow the shear velocity so the lid keeps up with dilation."""
+        velocity = config.shear.velocity
+        return cls(consolidate_max_speed=5.0 * velocity, shear_max_speed=2.0 * velocity)
+
+
+def python_literal(value: object) -> str:
+    """Render a value as a Python literal; refuse anything that is not plain data."""
+    if value is None or isinstance(value, bool | int | str):
+        return repr(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ValueError(f"refusing to render non-finite number {value!r} into a script")
+        return repr(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(python_literal(item) for item in value) + "]"
+    raise TypeError(f"refusing to render {type(value).__name__} into a script")
+
+
+def _environment() -> jinja2.Environment:
+    loader = jinja2.FunctionLoader(
+        lambda name: resources.files("yadecal.templates").joinpath(name).read_text()
+    )
+    env = jinja2.Environment(
+        loader=loader,
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+    env.filters["py"] = python_literal
+    return env
+
+
+def render_shear_script(
+    config: Config,
+    normal_stress: float,
+    seed: int,
+    mode: str = "test",
+    sample_file: str = "sample.json",
+    own_sample: bool = True,
+    protocol: Protocol | None = None,
+) -> str:
+    """The YADE script of one shear test (mode "test") or of a sample preparation ("prepare")."""
+    if mode not in ("test", "prepare"):
+        raise ValueError(f"unknown script mode {mode!r}")
+    protocol = protocol or Protocol.for_config(config)
+    return (
+        _environment()
+        .get_template(SHEAR_TEMPLATE)
+        .render(
+            yadecal_version=__version__,
+            mode=mode,
+            sample_file=sample_file,
+            own_sample=own_sample,
+            seed=int(seed),
+            box=config.box,
+            particles=config.particles,
+            material=config.material,
+            friction_rad=math.radians(config.material.friction_deg),
+            wall_friction_rad=math.radians(config.walls.friction_deg),
+            normal_stress=float(normal_stress),
+            shear=config.shear,
+            protocol=protocol,
+        )
+    )
