@@ -1,0 +1,153 @@
+"""Turn one Jenike shear test's ``force_log.csv`` into the numbers the calibration uses."""
+
+from __future__ import annotations
+
+import io
+from dataclasses import asdict, dataclass
+from os import PathLike
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+REQUIRED_COLUMNS: tuple[str, ...] = (
+    "iteration",
+    "time_s",
+    "shear_displacement_m",
+    "shear_force_n",
+    "normal_force_n",
+    "shear_stress_pa",
+    "normal_stress_pa",
+    "lid_height_m",
+    "unbalanced_force",
+    "n_contacts",
+    "n_bonds",
+)
+
+MIN_ROWS = 5
+# Fractions of the configured travel. The servo needs some travel to settle after shearing starts,
+# so its error and the measured normal stress ignore the first SERVO_SETTLE_FRACTION.
+SERVO_SETTLE_FRACTION = 0.1
+RESIDUAL_FRACTION = 0.2
+MIN_TRAVEL_FRACTION = 0.95
+
+
+class ForceLogError(ValueError):
+    """A force log that cannot be trusted; the message names the file and the problem."""
+
+
+def _where(log: pd.DataFrame) -> str:
+    """Name of the log's file for error messages (set by read_force_log), if known."""
+    return log.attrs.get("path", "force log")
+
+
+def read_force_log(path: str | PathLike[str]) -> pd.DataFrame:
+    """Read and validate a force log, so that a broken run fails loudly instead of fitting junk.
+
+    The file path is kept in ``attrs["path"]`` so later errors (e.g. in summarize) can name it.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ForceLogError(f"{path}: file not found")
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError as exc:
+        raise ForceLogError(f"{path}: not a text file ({exc})") from exc
+    if not text.strip():
+        raise ForceLogError(f"{path}: file is empty")
+    try:
+        log = pd.read_csv(io.StringIO(text))
+    except pd.errors.ParserError as exc:
+        raise ForceLogError(f"{path}: not a readable CSV file ({exc})") from exc
+
+    missing = [c for c in REQUIRED_COLUMNS if c not in log.columns]
+    if missing:
+        raise ForceLogError(f"{path}: missing column(s) {', '.join(missing)}")
+    if len(log) < MIN_ROWS:
+        raise ForceLogError(f"{path}: has {len(log)} data row(s), need at least {MIN_ROWS}")
+
+    for col in REQUIRED_COLUMNS:
+        raw = log[col]
+        values = pd.to_numeric(raw, errors="coerce").to_numpy(dtype=float)
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            row = int(bad[0])
+            raise ForceLogError(
+                f"{path}: column {col} has a non-finite value {raw.iloc[row]!r} at data row {row} "
+                f"(line {row + 2}); {bad.size} bad value(s) in that column"
+            )
+        log[col] = pd.to_numeric(raw)
+
+    backwards = np.flatnonzero(np.diff(log["shear_displacement_m"].to_numpy()) < 0)
+    if backwards.size:
+        row = int(backwards[0]) + 1
+        raise ForceLogError(
+            f"{path}: shear_displacement_m decreases at data row {row} (line {row + 2})"
+        )
+
+    log.attrs["path"] = str(path)
+    return log
+
+
+@dataclass(frozen=True)
+class ShearSummary:
+    """What one shear test contributes to the failure line, plus checks on the servo."""
+
+    normal_stress_pa: float
+    measured_normal_stress_pa: float
+    servo_max_rel_error: float
+    peak_shear_stress_pa: float
+    peak_displacement_m: float
+    residual_shear_stress_pa: float
+    final_displacement_m: float
+    n_rows: int
+    travel_m: float
+
+    @property
+    def residual_window_m(self) -> tuple[float, float]:
+        """Displacement range averaged for the residual strength (the last part of the travel)."""
+        return (1.0 - RESIDUAL_FRACTION) * self.travel_m, self.final_displacement_m
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def summarize(log: pd.DataFrame, target_normal_stress_pa: float, travel_m: float) -> ShearSummary:
+    """Reduce a validated log to peak/residual strength and servo quality.
+
+    Windows are fractions of the configured travel (not of the logged travel) so every test of a
+    campaign is averaged over the same displacement range.
+    """
+    if target_normal_stress_pa <= 0:
+        raise ValueError(f"target normal stress must be > 0, got {target_normal_stress_pa}")
+    if travel_m <= 0:
+        raise ValueError(f"travel must be > 0, got {travel_m}")
+
+    disp = log["shear_displacement_m"].to_numpy(dtype=float)
+    tau = log["shear_stress_pa"].to_numpy(dtype=float)
+    sigma = log["normal_stress_pa"].to_numpy(dtype=float)
+
+    final = float(disp[-1])
+    if final < MIN_TRAVEL_FRACTION * travel_m:
+        raise ForceLogError(
+            f"{_where(log)}: cut short at {final:.6g} m of {travel_m:.6g} m travel "
+            f"({100 * final / travel_m:.1f}% < {100 * MIN_TRAVEL_FRACTION:.0f}%)"
+        )
+
+    # Both windows contain at least the last row, because final >= 0.95 * travel.
+    settled = disp > SERVO_SETTLE_FRACTION * travel_m
+    residual = disp >= (1.0 - RESIDUAL_FRACTION) * travel_m
+    peak = int(np.argmax(tau))
+    rel_error = np.abs(sigma[settled] - target_normal_stress_pa) / target_normal_stress_pa
+
+    return ShearSummary(
+        normal_stress_pa=float(target_normal_stress_pa),
+        measured_normal_stress_pa=float(sigma[settled].mean()),
+        servo_max_rel_error=float(rel_error.max()),
+        peak_shear_stress_pa=float(tau[peak]),
+        peak_displacement_m=float(disp[peak]),
+        residual_shear_stress_pa=float(tau[residual].mean()),
+        final_displacement_m=final,
+        n_rows=len(log),
+        travel_m=float(travel_m),
+    )
