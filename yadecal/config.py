@@ -14,6 +14,7 @@ from dataclasses import MISSING, dataclass, field, fields, replace
 _MAX_FILL = 0.64  # random close packing: a denser cloud cannot be generated
 _MIN_FILL = 0.40  # below this the settled sample does not reach far enough past the shear plane
 _MIN_SIDES_PER_DIAMETER = 5  # fewer particles across a side than this and wall effects dominate
+_MIN_HEIGHT_PER_DIAMETER = 3.5  # each half of the box must hold more than a layer and a half
 
 
 class ConfigError(Exception):
@@ -386,13 +387,18 @@ def _check_calibration(config: Config) -> None:
 def _check_geometry(config: Config) -> None:
     box, particles = config.box, config.particles
     diameter = 2 * particles.radius * (1 + particles.radius_rel_fuzz)
-    limit = min(box.length, box.width, box.height) / _MIN_SIDES_PER_DIAMETER
-    if diameter > limit:
-        raise _Invalid(
-            "particles.radius",
-            f"radius too large for the box: largest diameter {diameter:g} m exceeds "
-            f"{limit:g} m (1/{_MIN_SIDES_PER_DIAMETER} of the smallest box side)",
-        )
+    limits = {
+        f"1/{_MIN_SIDES_PER_DIAMETER} of the shorter side": min(box.length, box.width)
+        / _MIN_SIDES_PER_DIAMETER,
+        f"1/{_MIN_HEIGHT_PER_DIAMETER} of the height": box.height / _MIN_HEIGHT_PER_DIAMETER,
+    }
+    for name, limit in limits.items():
+        if diameter > limit:
+            raise _Invalid(
+                "particles.radius",
+                f"radius too large for the box: largest diameter {diameter:g} m exceeds "
+                f"{limit:g} m ({name})",
+            )
     box_volume = box.length * box.width * box.height
     particle_volume = 4 / 3 * math.pi * particles.radius**3
     fill = particles.count * particle_volume / box_volume

@@ -1,0 +1,22 @@
+"""The `yadecal` command: one module per subcommand, no simulation logic here."""
+
+import click
+
+from yadecal import __version__
+from yadecal.cli.render import render
+from yadecal.cli.shear import shear
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="yadecal")
+def main():
+    """Calibrate YADE DEM micro-parameters against a Jenike shear test.
+
+    All commands read one TOML config (SI units, angles in degrees); see README.md
+    for its keys. Typical use: `yadecal shear CONFIG` for a failure line,
+    `yadecal calibrate CONFIG` to hit a measured phi and c.
+    """
+
+
+main.add_command(render)
+main.add_command(shear)

@@ -1,0 +1,69 @@
+"""What every subcommand shares: loading a config, the output directory and its lock."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import click
+
+from yadecal.config import Config, ConfigError, load_config
+from yadecal.engine import EngineError, find_engine
+from yadecal.store import file_lock
+
+
+class InputError(click.ClickException):
+    """A mistake in the input: one line, exit status 2, nothing written."""
+
+    exit_code = 2
+
+
+def config_argument(function):
+    return click.argument("config", type=click.Path(dir_okay=False, path_type=Path))(function)
+
+
+def out_option(default: str):
+    return click.option(
+        "--out", "out", type=click.Path(file_okay=False, path_type=Path), default=default,
+        show_default=True, help="Output directory (created; holds the run store too).",
+    )
+
+
+def jobs_option(function):
+    return click.option(
+        "--jobs", "-j", type=click.IntRange(min=1), default=None,
+        help="Concurrent YADE processes [default: [executor] jobs, else the number of cores].",
+    )(function)
+
+
+def read_config(path: Path) -> Config:
+    try:
+        return load_config(path)
+    except ConfigError as err:
+        raise InputError(str(err)) from None
+
+
+def check_engine(config: Config) -> None:
+    try:
+        find_engine(config.yade.executable)
+    except EngineError as err:
+        raise click.ClickException(str(err)) from None
+
+
+@contextmanager
+def output_directory(out: Path) -> Iterator[Path]:
+    """Create the directory and hold its lock: a second yadecal on it stops with a message."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise click.ClickException(f"cannot create output directory {out}: {err}") from None
+    if not os.access(out, os.W_OK):
+        raise click.ClickException(f"output directory {out} is not writable")
+    with file_lock(out / ".yadecal.lock", blocking=False) as acquired:
+        if not acquired:
+            raise click.ClickException(
+                f"another yadecal process is using {out}; wait for it or choose another --out"
+            )
+        yield out

@@ -1,0 +1,107 @@
+"""`yadecal shear`: one simulated shear test, or the whole failure line of a config."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import click
+
+from yadecal.analysis import read_force_log, summarize
+from yadecal.cli.common import (
+    check_engine,
+    config_argument,
+    jobs_option,
+    out_option,
+    output_directory,
+    read_config,
+)
+from yadecal.config import Config
+from yadecal.executors import LocalExecutor
+from yadecal.failure_line import run_failure_line, write_outputs
+from yadecal.plots import plot_shear_curve
+from yadecal.progress import Progress
+from yadecal.runner import ShearTest, TestRecord, run_test
+from yadecal.store import RunStore
+
+
+@click.command()
+@config_argument
+@click.option("--normal-stress", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Run one test at this normal stress (Pa) instead of the whole line.")
+@click.option("--seed", type=click.IntRange(min=0), default=None,
+              help="Packing seed of the single test [default: shear.seed].")
+@out_option("yadecal-shear")
+@jobs_option
+@click.option("--own-samples", is_flag=True,
+              help="Each test pours and settles its own sample instead of sharing one per "
+                   "seed (slower; to check the shared preparation).")
+def shear(config: Path, normal_stress, seed, out: Path, jobs, own_samples: bool):
+    """Simulate the Jenike shear test of CONFIG with real YADE.
+
+    With --normal-stress: one test; DIR gets shear.py, force_log.csv, result.json and
+    shear_curve.png. Without: every shear.normal_stresses x shear.repeats test in
+    parallel; DIR gets tests.csv, failure_line.json, failure_line.png and curves.png.
+    Finished tests are kept in DIR/runs and never run twice.
+    """
+    loaded = read_config(config)
+    check_engine(loaded)
+    with output_directory(out):
+        store = RunStore(out / "runs")
+        if normal_stress is not None:
+            seed = loaded.shear.seed if seed is None else seed
+            _single(ShearTest(loaded, normal_stress, seed, not own_samples), store, out)
+        else:
+            _line(loaded, store, out, jobs, own_samples)
+
+
+def _single(test: ShearTest, store: RunStore, out: Path) -> None:
+    progress = Progress(1, "shear test")
+    progress.started()
+    record: TestRecord = run_test(test, store)
+    progress.finished(record)
+    progress.close()
+    for name in ("shear.py", "force_log.csv", "result.json", "stderr.txt"):
+        if (record.run_dir / name).exists():
+            shutil.copyfile(record.run_dir / name, out / name)
+    result = record.result
+    if not record.ok:
+        raise click.ClickException(
+            f"test failed ({result['status']}): {result.get('failure_message', '')}; "
+            f"see {record.run_dir}/stderr.txt"
+        )
+    log = read_force_log(record.run_dir / "force_log.csv")
+    summary = summarize(log, test.normal_stress, test.config.shear.displacement)
+    plot_shear_curve(log, summary, out / "shear_curve.png", title=test.label)
+    click.echo(
+        f"peak {result['peak_shear_stress_pa']:.0f} Pa at "
+        f"{result['peak_displacement_m'] * 1e3:.2f} mm, residual "
+        f"{result['residual_shear_stress_pa']:.0f} Pa, normal stress "
+        f"{result['measured_normal_stress_pa']:.0f} Pa "
+        f"(servo error <= {result['servo_max_rel_error']:.1%}), "
+        f"I = {result['inertial_number']:.1e}, {result['n_escaped']} escaped"
+        + (" [reused]" if record.reused else "")
+    )
+    click.echo(f"results in {out}")
+
+
+def _line(config: Config, store: RunStore, out: Path, jobs, own_samples: bool) -> None:
+    executor = LocalExecutor(jobs or config.executor.jobs)
+    line = run_failure_line(config, store, executor, shared_sample=not own_samples)
+    write_outputs(line, config, out)
+    click.echo(
+        f"{len(line.records)} tests: {line.n_run} run, {line.n_reused} reused, "
+        f"{line.n_failed} failed"
+    )
+    for strength, fit in line.fits.items():
+        click.echo(
+            f"{strength:>8}: phi = {fit.phi_deg:.2f} deg "
+            f"[{fit.phi_ci_deg[0]:.2f}, {fit.phi_ci_deg[1]:.2f}], "
+            f"c = {fit.c_pa:.0f} Pa [{fit.c_ci_pa[0]:.0f}, {fit.c_ci_pa[1]:.0f}], "
+            f"R2 = {fit.r2:.3f}"
+        )
+    for strength, message in line.fit_errors.items():
+        click.echo(f"{strength:>8}: no fit: {message}", err=True)
+    click.echo(f"results in {out}")
+    if not line.fits:
+        raise click.ClickException("no failure line could be fitted")

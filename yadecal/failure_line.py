@@ -1,0 +1,128 @@
+"""A failure line: every normal stress x every repeat, run in parallel, fitted.
+
+Repeat i uses seed `shear.seed + i` for every normal stress and every parameter set
+(common random numbers), so two failure lines compare the same packings and a change in
+phi or c comes from the parameters, not from the packing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from yadecal.analysis import read_force_log
+from yadecal.config import Config
+from yadecal.executors import Executor
+from yadecal.fitting import STRENGTHS, FitError, LineFit, fit_table
+from yadecal.plots import plot_curves, plot_failure_line
+from yadecal.progress import Progress
+from yadecal.runner import ShearTest, TestRecord, run_test
+from yadecal.store import RunStore, write_json_atomic
+
+TEST_COLUMNS = [
+    "normal_stress_pa", "seed", "status", "peak_shear_stress_pa", "residual_shear_stress_pa",
+    "peak_displacement_m", "measured_normal_stress_pa", "servo_max_rel_error",
+    "inertial_number", "n_particles", "n_escaped", "wall_time_s", "failure_message",
+]
+
+
+def design(config: Config, shared_sample: bool = True) -> list[ShearTest]:
+    """Stress-major order: the first tests of a pool use different seeds, so their sample
+    preparations run side by side instead of queueing on one shared sample."""
+    return [
+        ShearTest(config, sigma, config.shear.seed + repeat, shared_sample)
+        for sigma in config.shear.normal_stresses
+        for repeat in range(config.shear.repeats)
+    ]
+
+
+@dataclass
+class LineRun:
+    """The tests of one failure line and its fits ("peak", "residual"; absent if unfit)."""
+
+    records: list[TestRecord]
+    fits: dict[str, LineFit]
+    fit_errors: dict[str, str]
+
+    @property
+    def n_run(self) -> int:
+        return sum(not r.reused for r in self.records)
+
+    @property
+    def n_reused(self) -> int:
+        return sum(r.reused for r in self.records)
+
+    @property
+    def n_failed(self) -> int:
+        return sum(not r.ok for r in self.records)
+
+    def table(self) -> pd.DataFrame:
+        rows = []
+        for record in self.records:
+            row = {column: record.result.get(column) for column in TEST_COLUMNS}
+            row |= {k: v for k, v in record.result.items() if k.startswith(("material.", "walls."))}
+            row["run_dir"] = str(record.run_dir)
+            rows.append(row)
+        return pd.DataFrame(rows)
+
+    def logs(self) -> dict[str, pd.DataFrame]:
+        """Force logs of the successful tests, labelled by normal stress and seed."""
+        return {
+            f"{r.result['normal_stress_pa'] / 1e3:g} kPa, seed {r.result['seed']}":
+                read_force_log(r.run_dir / "force_log.csv")
+            for r in self.records
+            if r.ok
+        }
+
+
+def fit_records(records: list[TestRecord]) -> LineRun:
+    table = LineRun(records, {}, {}).table()
+    fits, errors = {}, {}
+    for strength in STRENGTHS:
+        try:
+            fits[strength] = fit_table(table, strength)
+        except FitError as err:
+            errors[strength] = str(err)
+    return LineRun(records, fits, errors)
+
+
+def run_failure_line(
+    config: Config,
+    store: RunStore,
+    executor: Executor,
+    title: str = "failure line",
+    shared_sample: bool = True,
+) -> LineRun:
+    tests = design(config, shared_sample)
+    progress = Progress(len(tests), title)
+    try:
+        records = executor.map(
+            lambda test, on_start: run_test(test, store, on_start), tests, progress
+        )
+    finally:
+        progress.close()
+    return fit_records(records)
+
+
+def write_outputs(line: LineRun, config: Config, out: Path) -> None:
+    """tests.csv, failure_line.json and the plots of a failure line, into `out`."""
+    table = line.table()
+    tmp = out / "tests.csv.tmp"
+    table.to_csv(tmp, index=False)
+    tmp.replace(out / "tests.csv")
+    summary = {
+        strength: line.fits[strength].to_dict() if strength in line.fits
+        else {"error": line.fit_errors[strength]}
+        for strength in STRENGTHS
+    }
+    summary["n_tests"] = len(line.records)
+    summary["n_failed"] = line.n_failed
+    write_json_atomic(out / "failure_line.json", summary)
+    if line.fits:
+        target = (config.target.phi_deg, config.target.c_pa) if config.target else None
+        plot_failure_line(table, line.fits, out / "failure_line.png", target=target)
+    logs = line.logs()
+    if logs:
+        plot_curves(logs, out / "curves.png")

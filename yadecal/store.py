@@ -1,0 +1,91 @@
+"""Content-addressed run directories: re-running a test is finding it.
+
+A run directory is named by a hash of what determines its result (the rendered script and
+the YADE version). A run counts as finished only when its `result.json` exists; that file is
+written last and atomically, so a directory left half-written by a kill is recognised and
+run again from scratch.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import json
+import os
+import shutil
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+RESULT_FILE = "result.json"
+
+
+def content_key(*parts: str) -> str:
+    digest = hashlib.sha256()
+    for part in parts:
+        digest.update(part.encode())
+        digest.update(b"\0")
+    return digest.hexdigest()[:20]
+
+
+def write_json_atomic(path: Path, data: object) -> None:
+    """Write then rename, with fsync, so readers never see a partial file."""
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w") as handle:
+        json.dump(data, handle, indent=2, sort_keys=True, allow_nan=False)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)
+
+
+def read_json(path: Path) -> dict:
+    with open(path) as handle:
+        return json.load(handle)
+
+
+@contextmanager
+def file_lock(path: Path, blocking: bool = True) -> Iterator[bool]:
+    """An flock on `path`; yields False when `blocking` is off and someone else holds it."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as handle:
+        flags = fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB)
+        try:
+            fcntl.flock(handle, flags)
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+class RunStore:
+    """`root/tests/<key>/` for shear tests, `root/samples/<key>/` for prepared samples."""
+
+    def __init__(self, root: Path):
+        self.root = Path(root)
+
+    def directory(self, kind: str, key: str) -> Path:
+        return self.root / kind / key
+
+    def finished(self, kind: str, key: str) -> dict | None:
+        path = self.directory(kind, key) / RESULT_FILE
+        try:
+            return read_json(path)
+        except (FileNotFoundError, json.JSONDecodeError):
+            return None
+
+    def fresh_directory(self, kind: str, key: str) -> Path:
+        """An empty directory for a run, clearing what an interrupted attempt left."""
+        directory = self.directory(kind, key)
+        if directory.exists():
+            shutil.rmtree(directory)
+        directory.mkdir(parents=True)
+        return directory
+
+    @contextmanager
+    def claim(self, kind: str, key: str) -> Iterator[None]:
+        """Serialise work on one key across threads and processes (a shared sample)."""
+        with file_lock(self.root / "locks" / f"{kind}-{key}.lock"):
+            yield
