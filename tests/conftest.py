@@ -1,0 +1,46 @@
+"""Shared fixtures: the tiny real-YADE scene and helpers to derive configs from it."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from yadecal.config import Config, parse_config
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = ROOT / "campaigns" / "tiny.toml"
+
+
+def tiny_data() -> dict:
+    """The shipped tiny scene as a dict, for tests that change a few keys."""
+    return tomllib.loads(TINY.read_text())
+
+
+def tiny_config(**sections: dict) -> Config:
+    """The tiny scene with some keys replaced, e.g. tiny_config(material={"friction_deg": 40})."""
+    data = tiny_data()
+    for section, values in sections.items():
+        data.setdefault(section, {}).update(values)
+    return parse_config(data, str(TINY))
+
+
+def write_toml(path: Path, data: dict) -> Path:
+    """A minimal TOML writer for flat sections of numbers, strings and lists."""
+    lines = []
+    for section, values in data.items():
+        lines.append(f"[{section}]")
+        for key, value in values.items():
+            lines.append(f"{key} = {_toml_value(value)}")
+        lines.append("")
+    path.write_text("\n".join(lines))
+    return path
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return repr(value)
