@@ -1,0 +1,390 @@
+"""Calibrator against a fast closed-form test double of the YADE failure-line evaluation."""
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from yadecal.calibrate import (
+    COHESION_PARAMETERS,
+    CalibrationError,
+    Parameter,
+    Problem,
+    Status,
+    Target,
+    calibrate,
+    sensitivity,
+)
+from yadecal.calibration_plots import plot_convergence
+from yadecal.journal import Journal
+
+BOUNDS = {"friction_deg": (10.0, 50.0), "rolling_eta": (0.0, 1.0), "cohesion": (0.0, 2000.0)}
+TRUTH = {"friction_deg": 32.0, "rolling_eta": 0.4, "cohesion": 800.0}
+STARTS = [
+    {"friction_deg": 20.0, "rolling_eta": 0.1, "cohesion": 200.0},
+    {"friction_deg": 45.0, "rolling_eta": 0.9, "cohesion": 1800.0},
+    {"friction_deg": 10.0, "rolling_eta": 0.0, "cohesion": 0.0},
+    {"friction_deg": 50.0, "rolling_eta": 1.0, "cohesion": 2000.0},
+]
+
+
+@dataclass
+class LineDouble:
+    """Stands in for the lead's LineResult: the fitted failure line plus its record."""
+
+    phi_deg: float
+    c_pa: float
+    phi_se_deg: float
+    c_se_pa: float
+    n_tests: int
+
+    def to_dict(self):
+        return {"normal_stresses_pa": np.array([1e3, 2e3, 4e3]), "phi_deg": np.float64(-1.0)}
+
+
+class AnalyticShearDouble:
+    """TEST DOUBLE for the YADE evaluation: closed-form phi, c of the micro-parameters.
+
+    Linear: phi = 12 + 0.8 friction_deg + 3 rolling_eta, c = 0.9 cohesion + 20 friction_deg.
+    It records every point it is asked for, to check bounds, counts and journal replay.
+    """
+
+    def __init__(
+        self,
+        nonlinear=False,
+        phi_per_cohesion=0.0,
+        noise=(0.0, 0.0),
+        se=(0.05, 2.0),
+        seed=0,
+        n_tests=16,
+    ):
+        self.nonlinear, self.phi_per_cohesion = nonlinear, phi_per_cohesion
+        self.noise, self.se, self.n_tests = noise, se, n_tests
+        self.rng = np.random.default_rng(seed)
+        self.points = []
+        self.batches = []
+
+    def response(self, p):
+        f, eta, coh = p["friction_deg"], p.get("rolling_eta", 0.0), p.get("cohesion", 0.0)
+        phi = 12 + 0.8 * f + 3 * eta + self.phi_per_cohesion * coh
+        c = 0.9 * coh + 20 * f
+        if self.nonlinear:
+            phi += -0.005 * (f - 30) ** 2 + 1.5 * eta**2
+            c += 0.9 * coh * 0.005 * (f - 30)
+        return phi, c
+
+    def __call__(self, points):
+        self.batches.append([dict(p) for p in points])
+        results = []
+        for p in points:
+            self.points.append(dict(p))
+            phi, c = self.response(p)
+            phi += self.noise[0] * self.rng.standard_normal()
+            c += self.noise[1] * self.rng.standard_normal()
+            results.append(LineDouble(phi, c, self.se[0], self.se[1], self.n_tests))
+        return results
+
+
+def make_problem(start, names=("friction_deg", "rolling_eta", "cohesion"), truth=TRUTH, **kw):
+    params = tuple(Parameter(n, start[n], *BOUNDS[n]) for n in names)
+    phi, c = AnalyticShearDouble(
+        nonlinear=kw.pop("nonlinear", False), phi_per_cohesion=kw.pop("phi_per_cohesion", 0.0)
+    ).response(truth)
+    tol = kw.pop("tol", (0.5, 20.0))
+    target = Target(kw.pop("phi", phi), kw.pop("c", c), *tol)
+    return Problem(params, target, **kw)
+
+
+def assert_within_bounds(points):
+    assert points
+    for p in points:
+        for name, value in p.items():
+            lo, hi = BOUNDS[name]
+            assert lo <= value <= hi, (name, value)
+            assert type(value) is float, (name, type(value))  # plain floats for JSON and templates
+
+
+def assert_no_repeats(points):
+    assert len({tuple(sorted(p.items())) for p in points}) == len(points)
+
+
+def assert_converged(outcome, problem):
+    t = problem.target
+    assert outcome.status is Status.CONVERGED, outcome.message
+    assert outcome.exit_code == 0
+    assert abs(outcome.phi_deg - t.phi_deg) <= t.phi_tol_deg
+    assert abs(outcome.c_pa - t.c_pa) <= t.c_tol_pa
+
+
+def as_json(outcome):
+    return json.dumps(outcome.to_dict(), sort_keys=True)
+
+
+@pytest.mark.parametrize("method", ["staged", "joint"])
+@pytest.mark.parametrize("nonlinear", [False, True])
+@pytest.mark.parametrize("start", STARTS)
+def test_converges_from_several_starts_within_bounds(method, nonlinear, start):
+    problem = make_problem(start, method=method, nonlinear=nonlinear)
+    double = AnalyticShearDouble(nonlinear=nonlinear)
+    outcome = calibrate(problem, double)
+    assert_converged(outcome, problem)
+    assert_within_bounds(double.points)
+    assert_no_repeats(double.points)
+    assert outcome.n_simulations == 16 * len(double.points) <= problem.max_simulations
+    assert [it["index"] for it in outcome.iterations] == list(range(len(double.points)))
+    assert [it["parameters"] for it in outcome.iterations] == double.points
+
+
+def test_linear_two_parameter_model_needs_few_evaluations():
+    # Gauss-Newton is exact on a linear model: start + 2 sensitivity points in one batch, then one
+    # step lands on the target (the target lies inside the 0.5 trust box).  Staged needs one step
+    # for phi (friction) and one for c (cohesion; friction is then fixed, so c is linear in it).
+    names = ("friction_deg", "cohesion")
+    start = {"friction_deg": 25.0, "cohesion": 500.0}
+    for method, bound in (("joint", 4), ("staged", 5)):
+        problem = make_problem(start, names, method=method)
+        double = AnalyticShearDouble()
+        outcome = calibrate(problem, double)
+        assert_converged(outcome, problem)
+        assert len(double.points) == len(outcome.iterations) <= bound
+        assert len(double.batches[0]) == 3  # base + one point per parameter, one batch
+
+
+def test_underdetermined_stage_takes_the_smallest_scaled_change():
+    # stage phi: friction_deg and rolling_eta for one value; the step is along the scaled gradient
+    outcome = calibrate(make_problem(STARTS[0]), AnalyticShearDouble())
+    start, step = outcome.iterations[0]["scaled"], outcome.iterations[4]["scaled"]
+    assert outcome.iterations[4]["kind"] == "step"
+    moved = {name: step[name] - start[name] for name in start}
+    ratio = moved["rolling_eta"] / moved["friction_deg"]
+    assert ratio == pytest.approx(3.0 * 1.0 / (0.8 * 40.0))
+
+
+def test_staged_keeps_friction_fixed_while_matching_c_and_returns_to_phi_if_it_drifts():
+    # cohesion also raises phi here, so matching c pushes phi out of tolerance again
+    problem = make_problem(STARTS[0], phi_per_cohesion=0.004)
+    double = AnalyticShearDouble(phi_per_cohesion=0.004)
+    outcome = calibrate(problem, double)
+    assert_converged(outcome, problem)
+    steps = [it for it in outcome.iterations if it["kind"] == "step"]
+    stages = [it["stage"] for it in steps]
+    assert "phi" in stages[stages.index("c") :]
+    previous = outcome.iterations[0]["parameters"]
+    for it in steps:
+        moved = {n for n in TRUTH if it["parameters"][n] != previous[n]}
+        group = {"cohesion"} if it["stage"] == "c" else {"friction_deg", "rolling_eta"}
+        assert moved <= group
+        if it["accepted"]:
+            previous = it["parameters"]
+
+
+def test_staged_without_cohesion_parameter_falls_back_to_joint():
+    names = ("friction_deg", "rolling_eta")
+    problem = make_problem(STARTS[0], names, truth={**TRUTH, "cohesion": 0.0})
+    outcome = calibrate(problem, AnalyticShearDouble())
+    assert_converged(outcome, problem)
+    assert {it["stage"] for it in outcome.iterations} == {"joint"}
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_noise_floor_when_tolerance_is_below_the_noise(seed):
+    noise = (0.4, 15.0)
+    problem = make_problem(STARTS[0], tol=(0.02, 1.0), max_simulations=10_000)
+    double = AnalyticShearDouble(noise=noise, se=noise, seed=seed)
+    outcome = calibrate(problem, double)
+    assert outcome.status is Status.NOISE_FLOOR, outcome.message
+    assert outcome.exit_code == 3
+    assert "within 2 standard errors" in outcome.message and "repeats" in outcome.message
+    assert any(it["kind"] == "step" and not it["accepted"] for it in outcome.iterations)
+
+
+def test_noise_floor_when_small_steps_stop_helping():
+    # a rough response (the stand-in for micro-structure noise) with understated standard errors
+    class Rough(AnalyticShearDouble):
+        def response(self, p):
+            phi, c = super().response(p)
+            return phi + 0.3 * np.sin(300 * p["friction_deg"]), c + 10 * np.sin(7 * p["cohesion"])
+
+    problem = make_problem(STARTS[0], ("friction_deg", "cohesion"), tol=(0.01, 0.5))
+    problem = Problem(problem.parameters, problem.target, max_simulations=10_000)
+    rough = Rough(se=(1e-3, 1e-2))
+    outcome = calibrate(problem, rough)
+    assert outcome.status is Status.NOISE_FLOOR, outcome.message
+    assert "no longer reduce" in outcome.message
+    assert_no_repeats(rough.points)  # a failed step shrinks the next one, it is not repeated
+
+
+@pytest.mark.parametrize("method", ["staged", "joint"])
+@pytest.mark.parametrize(
+    "phi, side, value, word",
+    [(60.0, "max", 50.0, "more"), (15.0, "min", 10.0, "less")],  # phi can be 20 ... 55 deg
+)
+def test_blocked_when_target_phi_needs_friction_beyond_a_bound(method, phi, side, value, word):
+    start = {"friction_deg": 30.0, "rolling_eta": 0.5, "cohesion": 500.0}
+    problem = make_problem(start, phi=phi, method=method)
+    double = AnalyticShearDouble()
+    outcome = calibrate(problem, double)
+    assert outcome.status is Status.BLOCKED, outcome.message
+    assert outcome.exit_code == 5
+    assert f"friction_deg is at its {side} {value}" in outcome.message
+    assert f"the target phi needs {word}" in outcome.message
+    assert outcome.parameters["friction_deg"] == value
+    assert_within_bounds(double.points)
+    # the verdict rests on a Jacobian measured at the bound, not on a Broyden estimate
+    assert outcome.iterations[-1]["kind"] == "remeasure"
+
+
+def test_blocked_when_target_is_unreachable_inside_the_bounds():
+    # one parameter cannot match an inconsistent (phi, c) pair; the compromise lies inside the box
+    problem = make_problem(STARTS[0], ("friction_deg",), phi=37.6, c=520.0, method="joint")
+    outcome = calibrate(problem, AnalyticShearDouble())
+    assert outcome.status is Status.BLOCKED, outcome.message
+    assert "not reachable" in outcome.message
+
+
+def test_budget_stops_before_overspending():
+    problem = make_problem(STARTS[1], tol=(0.01, 0.1), max_simulations=100, nonlinear=True)
+    double = AnalyticShearDouble(nonlinear=True)
+    outcome = calibrate(problem, double)
+    assert outcome.status is Status.BUDGET, outcome.message
+    assert outcome.exit_code == 4
+    assert outcome.n_simulations == 16 * len(double.points) <= 100
+    assert "max_simulations=100" in outcome.message
+
+
+def test_budget_too_small_for_the_sensitivity_study_evaluates_nothing():
+    problem = make_problem(STARTS[0], max_simulations=63)  # start batch needs 4 * 16 = 64
+    double = AnalyticShearDouble()
+    outcome = calibrate(problem, double)
+    assert outcome.status is Status.BUDGET
+    assert double.points == [] and outcome.n_simulations == 0
+    assert outcome.parameters == STARTS[0]
+    assert np.isnan(outcome.phi_deg)
+
+
+def test_parameter_without_effect_is_reported_and_never_stepped():
+    BOUNDS["damping"] = (0.0, 0.9)
+    try:
+        start = {**STARTS[0], "damping": 0.3}
+        problem = make_problem(start, ("friction_deg", "damping", "cohesion"))
+        messages = []
+        double = AnalyticShearDouble()
+        outcome = calibrate(problem, double, log=messages.append)
+    finally:
+        del BOUNDS["damping"]
+    assert_converged(outcome, problem)
+    assert outcome.no_effect == ["damping"]
+    assert any("damping has no measurable effect" in m for m in messages)
+    steps = [it for it in outcome.iterations if it["kind"] == "step"]
+    assert steps and all(it["parameters"]["damping"] == 0.3 for it in steps)
+    assert np.isnan(outcome.parameter_se["damping"])
+
+
+def test_jacobian_and_propagated_parameter_uncertainty():
+    names = ("friction_deg", "cohesion")
+    problem = make_problem(STARTS[0], names, method="joint")
+    outcome = calibrate(problem, AnalyticShearDouble(se=(0.2, 5.0)))
+    expected = np.array([[0.8, 0.0], [20.0, 0.9]])
+    assert outcome.jacobian_rows == ["phi_deg", "c_pa"]
+    assert outcome.jacobian_columns == list(names)
+    np.testing.assert_allclose(outcome.jacobian, expected, atol=1e-9)
+    inverse = np.linalg.inv(expected)
+    se = np.sqrt(np.diag(inverse @ np.diag([0.2**2, 5.0**2]) @ inverse.T))
+    np.testing.assert_allclose([outcome.parameter_se[n] for n in names], se, rtol=1e-9)
+
+
+def test_broyden_update_reproduces_the_last_accepted_step():
+    problem = make_problem(STARTS[2], method="joint", nonlinear=True)
+    outcome = calibrate(problem, AnalyticShearDouble(nonlinear=True))
+    assert_converged(outcome, problem)
+    path = [it for it in outcome.iterations if it["kind"] == "start" or it["accepted"]]
+    assert len(path) >= 3 and outcome.iterations[-1] is path[-1]
+    before, after = path[-2], path[-1]
+    step = [after["parameters"][n] - before["parameters"][n] for n in outcome.jacobian_columns]
+    change = [after["phi_deg"] - before["phi_deg"], after["c_pa"] - before["c_pa"]]
+    np.testing.assert_allclose(np.array(outcome.jacobian) @ step, change, rtol=1e-9, atol=1e-9)
+
+
+def test_sensitivity_steps_inward_at_a_bound_in_one_batch():
+    problem = make_problem(STARTS[3], method="joint")
+    double = AnalyticShearDouble()
+    study = sensitivity(problem, double, STARTS[3])
+    assert len(double.batches) == 1 and len(double.batches[0]) == 4
+    assert [p[n] for p, n in zip(study.points, study.names, strict=True)] == [44.0, 0.85, 1700.0]
+    np.testing.assert_allclose(study.jacobian, [[0.8, 3.0, 0.0], [20.0, 0.0, 0.9]], atol=1e-9)
+    assert study.measurable == (True, True, True)
+
+
+def test_unfittable_start_point_raises():
+    class Failing(AnalyticShearDouble):
+        def response(self, p):
+            return float("nan"), float("nan")
+
+    with pytest.raises(CalibrationError):
+        calibrate(make_problem(STARTS[0]), Failing())
+
+
+@pytest.mark.parametrize(
+    "method, nonlinear, phi_per_cohesion",
+    [("staged", True, 0.004), ("joint", True, 0.0), ("staged", False, 0.0)],
+)
+def test_resume_from_a_journal_cut_at_every_point(tmp_path, method, nonlinear, phi_per_cohesion):
+    kw = {"method": method, "nonlinear": nonlinear, "phi_per_cohesion": phi_per_cohesion}
+    problem = make_problem(STARTS[0], **kw)
+
+    def double():
+        return AnalyticShearDouble(nonlinear=nonlinear, phi_per_cohesion=phi_per_cohesion)
+
+    full_path = tmp_path / "full.jsonl"
+    reference = calibrate(problem, double(), Journal(full_path))
+    assert reference.status is Status.CONVERGED
+    full_text = full_path.read_text()
+    lines = full_text.splitlines(keepends=True)
+    points = [json.loads(line)["point"] for line in lines]
+    assert points == [it["parameters"] for it in reference.iterations]
+
+    cuts = [("".join(lines[:k]), k) for k in range(len(lines) + 1)]
+    cuts += [("".join(lines[:k]) + lines[k][: len(lines[k]) // 2], k) for k in range(len(lines))]
+    for i, (text, k) in enumerate(cuts):
+        path = tmp_path / f"cut{i}.jsonl"
+        path.write_text(text)
+        counting = double()
+        resumed = calibrate(problem, counting, Journal(path))
+        assert as_json(resumed) == as_json(reference), k
+        assert counting.points == points[k:], k
+        assert path.read_text() == full_text, k
+
+
+def test_journal_stores_the_extras_of_the_evaluation_result(tmp_path):
+    journal = Journal(tmp_path / "j.jsonl")
+    calibrate(make_problem(STARTS[0]), AnalyticShearDouble(), journal)
+    result = journal.records[0]["result"]
+    assert result["normal_stresses_pa"] == [1e3, 2e3, 4e3]
+    assert result["phi_deg"] != -1.0  # the calibrator's own fields win over extras
+    assert set(result) >= {"phi_deg", "c_pa", "phi_se_deg", "c_se_pa", "n_tests"}
+
+
+def test_status_exit_codes_and_cohesion_group():
+    assert {s.name: s.exit_code for s in Status} == {
+        "CONVERGED": 0,
+        "NOISE_FLOOR": 3,
+        "BUDGET": 4,
+        "BLOCKED": 5,
+    }
+    assert COHESION_PARAMETERS == {"normal_cohesion", "shear_cohesion", "cohesion"}
+
+
+def test_invalid_problems_are_rejected():
+    with pytest.raises(ValueError):
+        Parameter("friction_deg", 60.0, 10.0, 50.0)
+    with pytest.raises(ValueError):
+        make_problem(STARTS[0], method="simplex")
+
+
+def test_plot_convergence_writes_png(tmp_path):
+    problem = make_problem(STARTS[0], nonlinear=True)
+    outcome = calibrate(problem, AnalyticShearDouble(nonlinear=True))
+    path = tmp_path / "convergence.png"
+    plot_convergence(outcome.iterations, problem.target, path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
