@@ -8,6 +8,7 @@ hundreds of open ports. The script and its results are the same either way.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import re
 import shutil
@@ -101,6 +102,7 @@ def run_script(
             stdin=subprocess.DEVNULL,
             env=engine.environment(threads),
             start_new_session=True,
+            preexec_fn=_die_with_parent,
         )
         with _LIVE_LOCK:
             _LIVE.add(process)
@@ -124,6 +126,19 @@ def kill_all() -> None:
         processes = list(_LIVE)
     for process in processes:
         _kill_group(process)
+
+
+def _die_with_parent() -> None:
+    """Linux: the kernel kills the YADE process if yadecal dies, even by SIGKILL.
+
+    Without this, a killed yadecal would leave YADE processes (in their own sessions)
+    writing into run directories that the resumed command is about to redo.
+    """
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
+_PR_SET_PDEATHSIG = 1
 
 
 def _kill_group(process: subprocess.Popen) -> None:

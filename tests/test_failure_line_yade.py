@@ -1,0 +1,116 @@
+"""A failure line with real YADE: fit, reuse, kill-and-resume, shared sample preparation."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from tests.conftest import TINY
+
+pytestmark = pytest.mark.yade
+
+
+def yadecal(*args: str, **kwargs) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "yadecal", *args], capture_output=True, text=True, **kwargs
+    )
+
+
+def yade_processes() -> int:
+    """YADE runs on this machine: processes whose command line is a run-store script."""
+    count = 0
+    for entry in Path("/proc").iterdir():
+        try:
+            cmdline = (entry / "cmdline").read_bytes()
+        except (OSError, ValueError):
+            continue
+        if b"shear.py" in cmdline and b"pytest" not in cmdline:
+            count += 1
+    return count
+
+
+@pytest.fixture(scope="module")
+def line(tmp_path_factory):
+    out = tmp_path_factory.mktemp("line")
+    done = yadecal("shear", str(TINY), "--out", str(out), "--jobs", "2")
+    assert done.returncode == 0, done.stderr
+    return out, done
+
+
+def test_fit_matches_an_independent_regression(line):
+    out, done = line
+    tests = pd.read_csv(out / "tests.csv")
+    assert len(tests) == 3 and (tests["status"] == "ok").all()
+    fit = json.loads((out / "failure_line.json").read_text())
+    for strength in ("peak", "residual"):
+        slope, intercept = np.polyfit(
+            tests["normal_stress_pa"], tests[f"{strength}_shear_stress_pa"], 1
+        )
+        phi = np.degrees(np.arctan(slope))
+        low, high = fit[strength]["phi_ci_deg"]
+        assert low <= phi <= high
+        assert abs(fit[strength]["phi_deg"] - phi) < 1e-6
+        low, high = fit[strength]["c_ci_pa"]
+        assert low <= intercept <= high
+    for name in ("failure_line.png", "curves.png"):
+        assert (out / name).stat().st_size > 1000
+    assert "3 run, 0 reused" in done.stdout
+
+
+def test_second_identical_command_runs_no_yade(line):
+    out, _ = line
+    before = (out / "failure_line.json").read_text()
+    again = yadecal("shear", str(TINY), "--out", str(out), "--jobs", "2")
+    assert again.returncode == 0, again.stderr
+    assert "0 run, 3 reused" in again.stdout
+    assert (out / "failure_line.json").read_text() == before
+
+
+def test_killed_run_resumes_to_the_same_failure_line(line, tmp_path):
+    reference, _ = line
+    out = tmp_path / "killed"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "yadecal", "shear", str(TINY), "--out", str(out), "--jobs", "1"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 300
+    while not list(out.glob("runs/tests/*/result.json")):
+        assert time.monotonic() < deadline and process.poll() is None
+        time.sleep(0.5)
+    time.sleep(3)  # well inside the second test
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    time.sleep(1)
+    assert yade_processes() == 0, "YADE outlived the killed yadecal"
+    finished = {p.parent.name for p in out.glob("runs/tests/*/result.json")}
+    assert 1 <= len(finished) < 3
+    resumed = yadecal("shear", str(TINY), "--out", str(out), "--jobs", "2")
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{3 - len(finished)} run, {len(finished)} reused" in resumed.stdout
+    assert json.loads((out / "failure_line.json").read_text()) == json.loads(
+        (reference / "failure_line.json").read_text()
+    )
+
+
+def test_shared_preparation_matches_own_preparation(line, tmp_path):
+    reference, _ = line
+    own = yadecal(
+        "shear", str(TINY), "--out", str(tmp_path / "own"), "--jobs", "2", "--own-samples"
+    )
+    assert own.returncode == 0, own.stderr
+    shared = pd.read_csv(reference / "tests.csv").set_index("normal_stress_pa")
+    alone = pd.read_csv(tmp_path / "own" / "tests.csv").set_index("normal_stress_pa")
+    assert not (tmp_path / "own" / "runs" / "samples").exists()
+    difference = (shared["peak_shear_stress_pa"] - alone["peak_shear_stress_pa"]).abs()
+    # The repeat-to-repeat spread of this scene is several kPa; same-seed preparations
+    # start from identical spheres, so they must agree far more closely than that.
+    assert (difference < 0.02 * shared["peak_shear_stress_pa"]).all(), difference
