@@ -40,17 +40,25 @@ class Protocol:
     def for_config(cls, config: Config) -> Protocol:
         """Servo speed limits follow the shear velocity so the lid keeps up with dilation."""
         velocity = config.shear.velocity
-        return cls(consolidate_max_speed=5.0 * velocity, shear_max_speed=2.0 * velocity)
+        return cls(consolidate_max_speed=10.0 * velocity, shear_max_speed=10.0 * velocity)
 
 
 def python_literal(value: object) -> str:
     """Render a value as a Python literal; refuse anything that is not plain data."""
-    if value is None or isinstance(value, bool | int | str):
+    if isinstance(value, jinja2.Undefined):  # a template variable the caller did not pass
+        value._fail_with_undefined_error()  # UndefinedError naming it, not "refusing ..."
+    # The base type's repr, never the value's own: a subclass (numpy.float64, an IntEnum, a
+    # str with its own __repr__) would otherwise write whatever its repr returns as code.
+    if value is None or isinstance(value, bool):  # bool cannot be subclassed
         return repr(value)
+    if isinstance(value, int):
+        return int.__repr__(value)
+    if isinstance(value, str):
+        return str.__repr__(value)
     if isinstance(value, float):
         if not math.isfinite(value):
             raise ValueError(f"refusing to render non-finite number {value!r} into a script")
-        return repr(value)
+        return float.__repr__(value)
     if isinstance(value, list | tuple):
         return "[" + ", ".join(python_literal(item) for item in value) + "]"
     raise TypeError(f"refusing to render {type(value).__name__} into a script")

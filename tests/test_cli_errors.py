@@ -1,0 +1,290 @@
+"""Mistakes reach the user as one clear line with the right exit status, before anything runs.
+
+In-process through click's CliRunner and, for a few cases, through a real `python -m yadecal`
+subprocess. No YADE is run; the lock test through a subprocess needs the YADE launcher to be
+installed (it is found, never started).
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from tests.conftest import ROOT, TINY, tiny_data, write_toml
+from yadecal.cli import main
+from yadecal.store import file_lock
+
+# The package exports the commands under the submodules' names, so import the modules by path.
+shear_module = importlib.import_module("yadecal.cli.shear")
+common_module = importlib.import_module("yadecal.cli.common")
+
+BAD_CONFIGS = sorted((ROOT / "tests" / "bad_configs").glob("*.toml"))
+INSTALL_TEXT = "apt-get install -y yade"
+
+
+def expected_key(path: Path) -> str:
+    first = path.read_text().splitlines()[0]
+    match = re.fullmatch(r"# expect: (\S+)", first)
+    assert match, f"{path} does not start with '# expect: dotted.key'"
+    return match.group(1)
+
+
+def expected_message(path: Path) -> str | None:
+    second = path.read_text().splitlines()[1]
+    match = re.fullmatch(r"# message: (.+)", second)
+    return match.group(1) if match else None
+
+
+def invoke(*args: str):
+    return CliRunner().invoke(main, [str(arg) for arg in args])
+
+
+def yadecal(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
+    return subprocess.run(
+        [sys.executable, "-m", "yadecal", *map(str, args)],
+        capture_output=True, text=True, cwd=ROOT, env=env, timeout=timeout,
+    )
+
+
+def one_line(text: str) -> str:
+    assert "Traceback" not in text, text
+    lines = text.strip().splitlines()
+    assert len(lines) == 1, text
+    return lines[0]
+
+
+class RanYade(Exception):
+    """Raised by the stand-in for run_test: a command got as far as running a test."""
+
+
+@pytest.fixture
+def no_run(monkeypatch):
+    """Replace run_test so a test can see whether a command tried to run anything."""
+    calls = []
+
+    def fake_run_test(test, store, *args, **kwargs):
+        calls.append(test)
+        raise RanYade(test)
+
+    monkeypatch.setattr(shear_module, "run_test", fake_run_test)
+    return calls
+
+
+@pytest.fixture
+def fake_engine(monkeypatch):
+    """YADE counts as installed without being looked up (no YADE needed)."""
+    monkeypatch.setattr(common_module, "find_engine", lambda executable: None)
+
+
+def test_every_bad_config_names_its_expected_key():
+    assert len(BAD_CONFIGS) >= 50
+    keys = [expected_key(path) for path in BAD_CONFIGS]
+    assert "(file)" in keys
+
+
+@pytest.mark.parametrize("path", BAD_CONFIGS, ids=lambda path: path.stem)
+def test_bad_config_stops_shear_and_render_with_one_line(path, tmp_path, no_run):
+    key = expected_key(path)
+    out = tmp_path / "out"
+    for args in (["shear", path, "--out", out], ["shear", path, "--normal-stress", "1e4",
+                                                  "--out", out],
+                 ["render", path, "--normal-stress", "1e4"]):
+        result = invoke(*args)
+        assert result.exit_code == 2, (args, result.output)
+        line = one_line(result.output)
+        assert f"{path}: {key}: " in line, line
+        message = expected_message(path)
+        if message is not None:
+            assert message in line
+        assert not out.exists()
+    assert no_run == []
+
+
+@pytest.mark.parametrize("name", ["01_unknown_key_suggestion", "11_nan", "57_toml_syntax_error"])
+def test_bad_config_through_a_real_process(name, tmp_path):
+    path = ROOT / "tests" / "bad_configs" / f"{name}.toml"
+    out = tmp_path / "out"
+    for args in (["shear", path, "--out", out], ["render", path, "--normal-stress", "1e4"]):
+        done = yadecal(*args)
+        assert done.returncode == 2, done
+        assert done.stdout == ""
+        line = one_line(done.stderr)
+        assert f"{path}: {expected_key(path)}: " in line
+        assert not out.exists()
+
+
+def test_missing_config_file(tmp_path, no_run):
+    path = tmp_path / "nowhere.toml"
+    out = tmp_path / "out"
+    for args in (["shear", path, "--out", out], ["render", path, "--normal-stress", "1e4"]):
+        result = invoke(*args)
+        assert result.exit_code == 2
+        line = one_line(result.output)
+        assert f"{path}: (file): cannot read" in line
+        assert "No such file" in line
+    done = yadecal("shear", path, "--normal-stress", "1e4", "--out", out)
+    assert done.returncode == 2
+    assert str(path) in one_line(done.stderr)
+    assert not out.exists()
+    assert no_run == []
+
+
+def test_directory_instead_of_config_file(tmp_path, no_run):
+    directory = tmp_path / "configs.toml"
+    directory.mkdir()
+    out = tmp_path / "out"
+    for args in (["shear", directory, "--out", out],
+                 ["render", directory, "--normal-stress", "1e4"]):
+        result = invoke(*args)
+        assert result.exit_code == 2
+        assert "Traceback" not in result.output
+        assert "is a directory" in result.output
+        assert str(directory) in result.output
+    assert not out.exists()
+    assert no_run == []
+
+
+@pytest.fixture
+def missing_yade_config(tmp_path) -> Path:
+    data = tiny_data()
+    data["yade"] = {"executable": "no-such-yade"}
+    assert shutil.which("no-such-yade") is None
+    return write_toml(tmp_path / "missing_yade.toml", data)
+
+
+def test_yade_not_installed(missing_yade_config, tmp_path, no_run):
+    out = tmp_path / "out"
+    for extra in ([], ["--normal-stress", "1e4"]):
+        result = invoke("shear", missing_yade_config, *extra, "--out", out)
+        assert result.exit_code == 1, result.output
+        line = one_line(result.output)
+        assert INSTALL_TEXT in line
+        assert "no-such-yade" in line
+        assert not out.exists()
+    assert no_run == []
+    done = yadecal("shear", missing_yade_config, "--normal-stress", "1e4", "--out", out)
+    assert done.returncode == 1
+    assert INSTALL_TEXT in one_line(done.stderr)
+    assert not out.exists()
+
+
+def test_render_needs_no_yade(missing_yade_config):
+    result = invoke("render", missing_yade_config, "--normal-stress", "1e4")
+    assert result.exit_code == 0, result.output
+    compile(result.output, "shear.py", "exec")
+    assert "NORMAL_STRESS = 10000.0" in result.output
+
+
+def test_output_directory_under_a_regular_file(tmp_path, fake_engine, no_run):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a directory\n")
+    for out in (blocker / "sub", blocker / "sub" / "deeper"):
+        result = invoke("shear", TINY, "--normal-stress", "1e4", "--out", out)
+        assert result.exit_code == 1, result.output
+        line = one_line(result.output)
+        assert f"cannot create output directory {out}" in line
+        assert blocker.read_text() == "not a directory\n"
+    # --out naming the file itself is a usage mistake, caught by click before anything.
+    result = invoke("shear", TINY, "--normal-stress", "1e4", "--out", blocker)
+    assert result.exit_code == 2
+    assert "Traceback" not in result.output and "is a file" in result.output
+    assert blocker.read_text() == "not a directory\n"
+    assert no_run == []
+
+
+def test_output_directory_under_a_regular_file_real_process(tmp_path):
+    if shutil.which("yade") is None:
+        pytest.skip("the YADE launcher is not installed (yadecal checks for it first)")
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    done = yadecal("shear", TINY, "--normal-stress", "1e4", "--out", blocker / "sub")
+    assert done.returncode == 1, done
+    assert "cannot create output directory" in one_line(done.stderr)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root bypasses permission bits")
+def test_output_directory_without_permission(tmp_path, fake_engine, no_run):
+    parent = tmp_path / "locked"
+    parent.mkdir()
+    (parent / "existing").mkdir()
+    parent.chmod(0o555)
+    (parent / "existing").chmod(0o555)
+    try:
+        for out in (parent / "new", parent / "existing"):
+            result = invoke("shear", TINY, "--normal-stress", "1e4", "--out", out)
+            assert result.exit_code == 1, result.output
+            assert str(out) in one_line(result.output)
+    finally:
+        (parent / "existing").chmod(0o755)
+        parent.chmod(0o755)
+    assert no_run == []
+
+
+def test_held_lock_stops_the_command_before_it_runs(tmp_path, fake_engine, no_run):
+    out = tmp_path / "out"
+    # Control: with the directory free the command gets as far as running the test.
+    result = invoke("shear", TINY, "--normal-stress", "1e4", "--out", out)
+    assert isinstance(result.exception, RanYade)
+    assert len(no_run) == 1
+    with file_lock(out / ".yadecal.lock", blocking=False) as acquired:
+        assert acquired
+        for extra in (["--normal-stress", "1e4"], []):
+            result = invoke("shear", TINY, *extra, "--out", out)
+            assert result.exit_code == 1, result.output
+            line = one_line(result.output)
+            assert "another yadecal process" in line
+            assert str(out) in line
+    assert len(no_run) == 1
+
+
+def test_held_lock_stops_a_real_process(tmp_path):
+    if shutil.which("yade") is None:
+        pytest.skip("the YADE launcher is not installed (yadecal checks for it first)")
+    out = tmp_path / "out"
+    with file_lock(out / ".yadecal.lock", blocking=False) as acquired:
+        assert acquired
+        done = yadecal("shear", TINY, "--normal-stress", "1e4", "--out", out, timeout=60)
+    assert done.returncode == 1, done
+    assert done.stdout == ""
+    line = one_line(done.stderr)
+    assert "another yadecal process" in line
+    # It stopped before running: no run store, no script, no YADE output anywhere.
+    assert sorted(p.name for p in out.rglob("*")) == [".yadecal.lock"]
+
+
+@pytest.mark.parametrize(
+    ("args", "command"),
+    [([], main), (["shear"], main.commands["shear"]), (["render"], main.commands["render"])],
+    ids=["yadecal", "shear", "render"],
+)
+def test_help(args, command):
+    result = invoke(*args, "--help")
+    assert result.exit_code == 0, result.output
+    assert "Traceback" not in result.output
+    for param in command.params:
+        for option in param.opts:
+            if option.startswith("-"):
+                assert option in result.output, option
+    if command is main:
+        assert "shear" in result.output and "render" in result.output
+        assert "--version" in result.output
+    else:
+        assert "CONFIG" in result.output
+        assert "--normal-stress" in result.output
+
+
+def test_help_through_a_real_process():
+    done = yadecal("shear", "--help")
+    assert done.returncode == 0
+    for option in ("--normal-stress", "--seed", "--out", "--jobs", "--own-samples"):
+        assert option in done.stdout

@@ -1,0 +1,378 @@
+"""No value can become code in a generated YADE script (no YADE needed).
+
+The generated script is parsed, never run: its structure (the AST with every constant
+masked) must be the same whatever the values, and every line rendered from a value must
+hold a literal that evaluates back to exactly that value.
+"""
+
+from __future__ import annotations
+
+import ast
+import copy
+import dataclasses
+import decimal
+import enum
+import fractions
+import math
+import random
+import re
+import struct
+from collections import Counter
+from importlib import resources
+
+import jinja2
+import jinja2.meta
+import numpy as np
+import pytest
+
+from tests.conftest import tiny_config, tiny_data
+from yadecal.config import ConfigError, parse_config
+from yadecal.scripts import (
+    SHEAR_TEMPLATE,
+    Protocol,
+    _environment,
+    python_literal,
+    render_shear_script,
+)
+
+HOSTILE = [
+    "yade'); import os; os.system('touch /tmp/pwned'); ('",
+    'yade"); import os; os.system("touch /tmp/pwned"); ("',
+    "__import__('os').system('touch /tmp/pwned')",
+    "x\nimport os\nos.system('touch /tmp/pwned')\n",
+    "x\r\nimport os\rimport sys",
+    "'''\nimport os\n'''",
+    '"""\nimport os\n"""',
+    "\\",
+    "ends in a backslash \\",
+    "\\'; import os #",
+    "\\\n__import__('os')",
+    "{{ 7 * 7 }}",
+    "{{ protocol.servo_gain | py }}",
+    "{% for i in range(3) %}import os\n{% endfor %}",
+    "{# a jinja comment #}{% raw %}",
+    "\u2028import os\u2029import sys\x85import shutil",
+    "\x00import os",
+    "\x0b\x0c\x1bimport os",
+    "# comment\nimport os",
+    "\N{RIGHT-TO-LEFT OVERRIDE}os.system('touch /tmp/pwned')",
+    "f'{__import__(\"os\").system(\"touch /tmp/pwned\")}'",
+    "\ud800 lone surrogate",
+    "",
+    " ",
+    "é ü 漢字 \U0001f600",
+]
+
+TEMPLATE_TEXT = resources.files("yadecal.templates").joinpath(SHEAR_TEMPLATE).read_text()
+# `NAME = {{ expression | py }}` lines: the values the script takes from its inputs.
+RENDERED = dict(
+    re.findall(r"^([A-Z][A-Z0-9_]*) = \{\{\s*(.*?)\s*\|\s*py\s*\}\}", TEMPLATE_TEXT, re.M)
+)
+
+
+def _masked(tree: ast.AST) -> str:
+    """The AST with every constant's value replaced: structure only."""
+
+    class Mask(ast.NodeTransformer):
+        def visit_Constant(self, node):
+            return ast.Constant(value=None)
+
+    return ast.dump(Mask().visit(copy.deepcopy(tree)))
+
+
+def _node_types(tree: ast.AST) -> Counter:
+    return Counter(type(node).__name__ for node in ast.walk(tree))
+
+
+def _assignments(tree: ast.Module) -> dict[str, ast.expr]:
+    """Top-level `NAME = value` statements of a module."""
+    found = {}
+    for statement in tree.body:
+        if isinstance(statement, ast.Assign) and len(statement.targets) == 1:
+            target = statement.targets[0]
+            if isinstance(target, ast.Name):
+                found.setdefault(target.id, statement.value)
+    return found
+
+
+def _parse(script: str) -> ast.Module:
+    compile(script, "shear.py", "exec")  # catches what ast.parse lets through
+    return ast.parse(script)
+
+
+class _Everything:
+    """A context object whose every attribute is the same value."""
+
+    def __init__(self, value):
+        self._value = value
+
+    def __getattr__(self, name):
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return self._value
+
+
+def _template_context(value) -> dict:
+    """Every variable of the template, each leaf (attribute or plain variable) set to value."""
+    env = _environment()
+    names = jinja2.meta.find_undeclared_variables(env.parse(TEMPLATE_TEXT))
+    return {
+        name: _Everything(value) if re.search(rf"\b{name}\.", TEMPLATE_TEXT) else value
+        for name in names
+    }
+
+
+def _render_template(context: dict) -> str:
+    return _environment().get_template(SHEAR_TEMPLATE).render(**context)
+
+
+@pytest.fixture(scope="module")
+def benign():
+    config = tiny_config()
+    script = render_shear_script(config, 2e4, 1)
+    return config, script, _parse(script)
+
+
+def test_template_renders_every_value_through_the_py_filter():
+    expressions = re.findall(r"\{\{(.*?)\}\}", TEMPLATE_TEXT, re.S)
+    assert expressions
+    for expression in expressions:
+        assert re.search(r"\|\s*py\s*$", expression), expression
+    # Every `{{ }}` but the version in the header comment is one `NAME = ...` line.
+    assert len(RENDERED) == len(expressions) - 1
+    assert {"MODE", "SAMPLE_FILE", "SEED", "LENGTH", "YOUNG", "NORMAL_STRESS"} <= set(RENDERED)
+
+
+def test_benign_script_assigns_a_literal_to_every_rendered_name(benign):
+    config, _, tree = benign
+    values = {name: ast.literal_eval(node) for name, node in _assignments(tree).items()
+              if name in RENDERED}
+    assert set(values) == set(RENDERED)
+    assert values["LENGTH"] == config.box.length
+    assert values["COUNT"] == config.particles.count
+    assert values["FRICTION_RAD"] == math.radians(config.material.friction_deg)
+    assert values["NORMAL_STRESS"] == 2e4
+    assert values["SEED"] == 1
+    assert values["MODE"] == "test"
+
+
+@pytest.mark.parametrize("hostile", HOSTILE, ids=range(len(HOSTILE)))
+def test_hostile_value_everywhere_stays_a_string_constant(benign, hostile):
+    """Every variable and attribute the template reads set to a hostile string at once."""
+    _, _, benign_tree = benign
+    script = _render_template(_template_context(hostile))
+    tree = _parse(script)
+    assert _masked(tree) == _masked(benign_tree)
+    assert _node_types(tree) == _node_types(benign_tree)
+    assignments = _assignments(tree)
+    for name in RENDERED:
+        assert ast.literal_eval(assignments[name]) == hostile, name
+    assert script.splitlines()[0].startswith("# ")  # the version stayed inside its comment
+
+
+@pytest.mark.parametrize("hostile", HOSTILE, ids=range(len(HOSTILE)))
+@pytest.mark.parametrize("mode", ["test", "prepare"])
+def test_hostile_sample_file_and_protocol_through_render_shear_script(benign, hostile, mode):
+    _, _, benign_tree = benign
+    protocol = Protocol(**{f.name: hostile for f in dataclasses.fields(Protocol)})
+    script = render_shear_script(
+        tiny_config(), 2e4, 1, mode=mode, sample_file=hostile, protocol=protocol
+    )
+    tree = _parse(script)
+    assert _masked(tree) == _masked(benign_tree)
+    assert _node_types(tree) == _node_types(benign_tree)
+    assignments = _assignments(tree)
+    assert ast.literal_eval(assignments["SAMPLE_FILE"]) == hostile
+    assert ast.literal_eval(assignments["MODE"]) == mode
+    for f in dataclasses.fields(Protocol):
+        assert ast.literal_eval(assignments[f.name.upper()]) == hostile
+
+
+@pytest.mark.parametrize("hostile", HOSTILE[:6])
+def test_hostile_mode_is_refused(hostile):
+    with pytest.raises(ValueError, match="unknown script mode"):
+        render_shear_script(tiny_config(), 2e4, 1, mode=hostile)
+
+
+def _config_leaves() -> list[tuple[str, str, object]]:
+    """(section, key, value) of every key of the tiny config, defaults included."""
+    return [
+        (section, key, value)
+        for section, table in tiny_config().to_dict().items()
+        for key, value in table.items()
+    ]
+
+
+@pytest.mark.parametrize("hostile", HOSTILE[:4] + HOSTILE[15:17], ids=range(6))
+def test_parse_config_refuses_hostile_strings_in_number_keys(hostile):
+    number_keys = [(s, k) for s, k, v in _config_leaves() if not isinstance(v, str)]
+    assert len(number_keys) > 20
+    for section, key in number_keys:
+        data = tiny_data()
+        data.setdefault(section, {})[key] = hostile
+        with pytest.raises(ConfigError) as caught:
+            parse_config(data, "hostile.toml")
+        assert caught.value.key == f"{section}.{key}"
+        data[section][key] = [hostile]
+        with pytest.raises(ConfigError):
+            parse_config(data, "hostile.toml")
+
+
+@pytest.mark.parametrize("hostile", HOSTILE, ids=range(len(HOSTILE)))
+def test_hostile_strings_parse_config_accepts_never_reach_the_script(benign, hostile):
+    _, benign_script, _ = benign
+    data = tiny_data()
+    data["yade"] = {"executable": hostile}
+    data["executor"] = {"address": hostile}
+    config = parse_config(data, source=hostile)
+    assert config.yade.executable == hostile and config.executor.address == hostile
+    script = render_shear_script(config, 2e4, 1)
+    assert script == benign_script
+    for mode in ("test", "prepare"):
+        _parse(render_shear_script(config, 2e4, 1, mode=mode))
+
+
+def test_strings_allowed_in_config_are_either_unrendered_or_choices():
+    """Config strings are yade.executable, executor.address (not rendered) and choices."""
+    data = tiny_data()
+    data["target"] = {"phi_deg": 30, "c_pa": 0, "phi_tol_deg": 1, "c_tol_pa": 100,
+                      "strength": HOSTILE[0]}
+    with pytest.raises(ConfigError) as caught:
+        parse_config(data, "hostile.toml")
+    assert caught.value.key == "target.strength"
+    for section, key in (("calibration", "method"), ("executor", "kind")):
+        data = tiny_data()
+        data[section] = {key: HOSTILE[0]}
+        with pytest.raises(ConfigError) as caught:
+            parse_config(data, "hostile.toml")
+        assert caught.value.key == f"{section}.{key}"
+
+
+# python_literal itself
+
+
+def _random_floats(count: int) -> list[float]:
+    rng = random.Random(20240601)
+    values = []
+    while len(values) < count:
+        value = struct.unpack("<d", rng.getrandbits(64).to_bytes(8, "little"))[0]
+        if math.isfinite(value):
+            values.append(value)
+    values += [rng.uniform(-1e6, 1e6) for _ in range(count)]
+    return values
+
+
+SPECIAL_FLOATS = [0.0, -0.0, 1e-300, -1e-300, 5e-324, -5e-324, 2.2250738585072014e-308,
+                  1.7976931348623157e308, -1.7976931348623157e308, 0.1, 1 / 3, 2e4, 1e22]
+
+
+def test_floats_round_trip_exactly():
+    values = SPECIAL_FLOATS + _random_floats(2000)
+    for value in values:
+        text = python_literal(value)
+        back = ast.literal_eval(text)
+        assert type(back) is float, text
+        assert struct.pack("<d", back) == struct.pack("<d", value), text  # -0.0 included
+    assert ast.literal_eval(python_literal(values)) == values
+
+
+@pytest.mark.parametrize(
+    "value",
+    [0, 1, -1, 7, 2**63, -(2**63) - 1, 10**40, True, False, None, "", "plain",
+     [], [1, 2.5, "x", None, True], [[1, [2, [3.0, []]]], ["a"]], [-0.0, 5e-324]] + HOSTILE,
+)
+def test_plain_values_round_trip_with_their_types(value):
+    back = ast.literal_eval(python_literal(value))
+    assert back == value
+    assert type(back) is type(value)
+    if isinstance(value, list):
+        assert repr(back) == repr(value)
+
+
+def test_tuples_become_lists():
+    assert ast.literal_eval(python_literal((1.5, (2, "a")))) == [1.5, [2, "a"]]
+
+
+class _Colour(enum.IntEnum):
+    RED = 1
+
+
+class _EvilStr(str):
+    def __repr__(self):
+        return "__import__('os').system('touch /tmp/pwned')"
+
+
+class _EvilFloat(float):
+    def __repr__(self):
+        return "__import__('os').system('touch /tmp/pwned')"
+
+
+@pytest.mark.parametrize(
+    ("value", "plain"),
+    [(np.float64(0.1), 0.1), (np.float64(-0.0), -0.0), (_EvilFloat(2.5), 2.5),
+     (_Colour.RED, 1), (_EvilStr("x"), "x"), ([np.float64(1e-300)], [1e-300])],
+)
+def test_subclasses_of_plain_types_render_as_the_plain_value(value, plain):
+    """numpy scalars, IntEnums, str subclasses: their own repr would be code."""
+    text = python_literal(value)
+    tree = ast.parse(text, mode="eval")
+    assert not any(isinstance(node, ast.Call | ast.Name | ast.Attribute)
+                   for node in ast.walk(tree)), text
+    assert ast.literal_eval(text) == plain
+    assert repr(ast.literal_eval(text)) == repr(plain)
+
+
+class _Custom:
+    def __repr__(self):
+        return "1.0"
+
+
+@pytest.mark.parametrize(
+    "value",
+    [object(), _Custom(), {"a": 1}, {}, {1, 2}, frozenset(), b"bytes", bytearray(b"x"),
+     1j, decimal.Decimal("1.5"), fractions.Fraction(1, 3), np.int64(3), np.bool_(True),
+     np.array([1.0]), range(3), print, [1, {"a": 1}], [[b"x"]], (1, {2})],
+    ids=lambda value: type(value).__name__,
+)
+def test_refuses_values_that_are_not_plain_data(value):
+    with pytest.raises(TypeError, match="refusing to render"):
+        python_literal(value)
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, np.float64("nan"),
+                                   [1.0, [math.inf]]])
+def test_refuses_non_finite_numbers(value):
+    with pytest.raises(ValueError, match="non-finite"):
+        python_literal(value)
+
+
+def test_non_finite_config_value_cannot_be_rendered():
+    config = tiny_config()
+    config = dataclasses.replace(config, box=dataclasses.replace(config.box, length=math.nan))
+    with pytest.raises(ValueError, match="non-finite"):
+        render_shear_script(config, 2e4, 1)
+    with pytest.raises(ValueError, match="non-finite"):
+        render_shear_script(tiny_config(), math.inf, 1)
+
+
+# StrictUndefined
+
+
+def test_the_full_context_renders():
+    """The context helper used below is complete: dropping nothing renders fine."""
+    _parse(_render_template(_template_context(1.0)))
+
+
+@pytest.mark.parametrize("name", sorted(_template_context(1.0)))
+def test_missing_template_variable_raises(name):
+    context = _template_context(1.0)
+    del context[name]
+    with pytest.raises(jinja2.UndefinedError, match=name):
+        _render_template(context)
+
+
+def test_missing_attribute_raises():
+    context = _template_context(1.0)
+    context["box"] = dataclasses.make_dataclass("Box", ["length", "width"])(0.01, 0.01)
+    with pytest.raises(jinja2.UndefinedError, match="height"):
+        _render_template(context)
