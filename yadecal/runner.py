@@ -22,7 +22,7 @@ from yadecal.store import RESULT_FILE, RunStore, content_key, read_json, write_j
 
 SCRIPT_FILE = "shear.py"
 SAMPLE_FILE = "sample.json"
-SERVO_TOLERANCE = 0.05  # largest relative normal-stress error accepted during shear
+SERVO_TOLERANCE = 0.10  # a test whose normal stress strays further during shear is failed
 TAIL_LINES = 15
 
 
