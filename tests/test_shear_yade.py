@@ -24,7 +24,7 @@ def results(tmp_path_factory):
     cases = {
         "base": (base, "a"),
         "again": (base, "b"),
-        "rough": (tiny_config(material={"friction_deg": 40.0}), "a"),
+        "smooth": (tiny_config(material={"friction_deg": 10.0}), "a"),
         "bonded": (tiny_config(material={"normal_cohesion": 5e5, "shear_cohesion": 5e5}), "a"),
     }
     root = tmp_path_factory.mktemp("shear")
@@ -36,14 +36,14 @@ def results(tmp_path_factory):
     return {name: record for (name, _, _), record in zip(items, records, strict=True)}
 
 
-@pytest.mark.parametrize("name", ["base", "again", "rough", "bonded"])
+@pytest.mark.parametrize("name", ["base", "again", "smooth", "bonded"])
 def test_servo_holds_normal_stress_and_nothing_escapes(results, name):
     result = results[name].result
     assert result["status"] == "ok", result
     assert result["servo_max_rel_error"] < 0.05
     assert abs(result["measured_normal_stress_pa"] - SIGMA) / SIGMA < 0.02
     assert result["n_escaped"] == 0
-    assert result["n_particles"] == 300
+    assert result["n_particles"] == tiny_config().particles.count
 
 
 def test_same_config_and_seed_give_the_same_peak(results):
@@ -54,8 +54,9 @@ def test_same_config_and_seed_give_the_same_peak(results):
 
 
 def test_higher_friction_gives_higher_peak(results):
-    assert (results["rough"].result["peak_shear_stress_pa"]
-            > results["base"].result["peak_shear_stress_pa"] * 1.1)
+    """25 against 10 deg: spheres without rolling resistance saturate above about 30 deg."""
+    assert (results["base"].result["peak_shear_stress_pa"]
+            > results["smooth"].result["peak_shear_stress_pa"] * 1.1)
 
 
 def test_cohesion_gives_higher_peak(results):
@@ -64,9 +65,9 @@ def test_cohesion_gives_higher_peak(results):
 
 
 def test_strength_ratio_is_plausible_for_the_friction(results):
-    """Sphere packings at 25 deg contact friction mobilise about 20-35 deg at peak."""
-    for name in ("base", "rough"):
+    """Sphere packings at 10-25 deg contact friction mobilise about 18-32 deg at peak."""
+    for name in ("base", "smooth"):
         result = results[name].result
         mobilised = math.degrees(math.atan(result["peak_shear_stress_pa"] / SIGMA))
-        assert 12.0 < mobilised < 45.0, (name, mobilised)
+        assert 15.0 < mobilised < 35.0, (name, mobilised)
     assert results["base"].result["inertial_number"] < 5e-3
