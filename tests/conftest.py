@@ -25,15 +25,22 @@ def tiny_config(**sections: dict) -> Config:
 
 
 def write_toml(path: Path, data: dict) -> Path:
-    """A minimal TOML writer for flat sections of numbers, strings and lists."""
-    lines = []
-    for section, values in data.items():
-        lines.append(f"[{section}]")
-        for key, value in values.items():
-            lines.append(f"{key} = {_toml_value(value)}")
-        lines.append("")
-    path.write_text("\n".join(lines))
+    """A minimal TOML writer: nested tables of numbers, strings, booleans and lists."""
+    lines: list[str] = []
+    _write_table(lines, "", data)
+    path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _write_table(lines: list[str], name: str, table: dict) -> None:
+    if name:
+        lines.append(f"[{name}]")
+    for key, value in table.items():
+        if not isinstance(value, dict):
+            lines.append(f"{key} = {_toml_value(value)}")
+    for key, value in table.items():
+        if isinstance(value, dict):
+            _write_table(lines, f"{name}.{key}" if name else key, value)
 
 
 def _toml_value(value) -> str:

@@ -3,6 +3,7 @@
 import click
 
 from yadecal import __version__
+from yadecal.cli.calibrate import calibrate
 from yadecal.cli.render import render
 from yadecal.cli.shear import shear
 
@@ -18,5 +19,6 @@ def main():
     """
 
 
+main.add_command(calibrate)
 main.add_command(render)
 main.add_command(shear)

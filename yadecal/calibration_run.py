@@ -1,0 +1,143 @@
+"""Glue between the calibrator and YADE: a config becomes a Problem, a batch of parameter
+points becomes failure lines run in one parallel batch, and the outcome becomes files."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from yadecal.calibrate import Outcome, Parameter, Problem, Target, calibrate
+from yadecal.calibration_plots import plot_convergence
+from yadecal.config import Config
+from yadecal.executors import Executor
+from yadecal.failure_line import LineRun, design, fit_records, write_outputs
+from yadecal.journal import Journal
+from yadecal.progress import Progress
+from yadecal.runner import run_test
+from yadecal.store import RunStore, write_json_atomic
+
+
+@dataclass(frozen=True)
+class LineEvaluation:
+    """A failure line as the calibrator sees it, plus the tests behind it for the journal."""
+
+    phi_deg: float
+    c_pa: float
+    phi_se_deg: float
+    c_se_pa: float
+    n_tests: int
+    line: LineRun
+
+    def to_dict(self) -> dict:
+        return {
+            "tests": [
+                {"key": r.result.get("key"), "status": r.result["status"],
+                 "normal_stress_pa": r.result["normal_stress_pa"], "seed": r.result["seed"]}
+                for r in self.line.records
+            ],
+            "fit_errors": self.line.fit_errors,
+        }
+
+
+def problem_of(config: Config) -> Problem:
+    target, calibration = config.target, config.calibration
+    return Problem(
+        parameters=tuple(Parameter(p.name, p.start, p.min, p.max) for p in calibration.parameters),
+        target=Target(target.phi_deg, target.c_pa, target.phi_tol_deg, target.c_tol_pa),
+        method=calibration.method,
+        max_simulations=calibration.max_simulations,
+        tests_per_line=len(config.shear.normal_stresses) * config.shear.repeats,
+    )
+
+
+class YadeEvaluator:
+    """evaluate(points): every test of every point in one executor batch, then one fit each."""
+
+    def __init__(self, config: Config, store: RunStore, executor: Executor):
+        self.config = config
+        self.store = store
+        self.executor = executor
+        self.batches = 0
+        self.lines: dict[tuple, LineRun] = {}
+
+    def __call__(self, points: list[dict[str, float]]) -> list[LineEvaluation]:
+        self.batches += 1
+        configs = [self.config.with_material(**point) for point in points]
+        tests = [test for config in configs for test in design(config)]
+        progress = Progress(len(tests), f"batch {self.batches} ({len(points)} failure lines)")
+        try:
+            records = self.executor.map(
+                lambda test, on_start: run_test(test, self.store, on_start), tests, progress
+            )
+        finally:
+            progress.close()
+        per_line = len(tests) // len(points)
+        evaluations = []
+        for index, point in enumerate(points):
+            line = fit_records(records[index * per_line:(index + 1) * per_line])
+            self.lines[_point_key(point)] = line
+            evaluations.append(self._measure(line))
+        return evaluations
+
+    def _measure(self, line: LineRun) -> LineEvaluation:
+        fit = line.fits.get(self.config.target.strength)
+        nan = math.nan
+        values = (fit.phi_deg, fit.c_pa, fit.phi_se_deg, fit.c_se_pa) if fit else (nan,) * 4
+        return LineEvaluation(*values, n_tests=len(line.records), line=line)
+
+    def line_at(self, point: dict[str, float]) -> LineRun:
+        """The failure line at a point, from this session or (after a resume) the store."""
+        key = _point_key(point)
+        if key not in self.lines:
+            self([point])
+        return self.lines[key]
+
+
+def _point_key(point: dict[str, float]) -> tuple:
+    return tuple(sorted(point.items()))
+
+
+def run_calibration(config: Config, out: Path, executor: Executor, log) -> Outcome:
+    store = RunStore(out / "runs")
+    evaluator = YadeEvaluator(config, store, executor)
+    outcome = calibrate(problem_of(config), evaluator, Journal(out / "journal.jsonl"), log)
+    write_report(config, outcome, evaluator, out)
+    return outcome
+
+
+def write_report(config: Config, outcome: Outcome, evaluator: YadeEvaluator, out: Path) -> None:
+    """calibration.json, iterations.csv, convergence.png and the final failure line."""
+    final = evaluator.line_at(outcome.parameters)
+    final_dir = out / "final"
+    final_dir.mkdir(exist_ok=True)
+    write_outputs(final, config.with_material(**outcome.parameters), final_dir)
+    report = outcome.to_dict()
+    fit = final.fits.get(config.target.strength)
+    if fit is not None:
+        report["final_failure_line"] = fit.to_dict()
+    report["target"] = {
+        "phi_deg": config.target.phi_deg, "c_pa": config.target.c_pa,
+        "phi_tol_deg": config.target.phi_tol_deg, "c_tol_pa": config.target.c_tol_pa,
+        "strength": config.target.strength,
+    }
+    write_json_atomic(out / "calibration.json", _json_safe(report))
+    rows = [
+        {k: v for k, v in it.items() if k not in ("parameters", "scaled")}
+        | {f"param.{name}": value for name, value in it["parameters"].items()}
+        for it in outcome.iterations
+    ]
+    pd.DataFrame(rows).to_csv(out / "iterations.csv", index=False)
+    plot_convergence(outcome.iterations, problem_of(config).target, out / "convergence.png")
+
+
+def _json_safe(value):
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    return value
