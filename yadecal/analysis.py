@@ -36,6 +36,10 @@ class ForceLogError(ValueError):
     """A force log that cannot be trusted; the message names the file and the problem."""
 
 
+class NonFiniteLogError(ForceLogError):
+    """NaN or infinity in a force log: the simulation blew up rather than the log being cut."""
+
+
 def _where(log: pd.DataFrame) -> str:
     """Name of the log's file for error messages (set by read_force_log), if known."""
     return log.attrs.get("path", "force log")
@@ -72,7 +76,7 @@ def read_force_log(path: str | PathLike[str]) -> pd.DataFrame:
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
             row = int(bad[0])
-            raise ForceLogError(
+            raise NonFiniteLogError(
                 f"{path}: column {col} has a non-finite value {raw.iloc[row]!r} at data row {row} "
                 f"(line {row + 2}); {bad.size} bad value(s) in that column"
             )

@@ -4,26 +4,30 @@ The settled sample of one seed and one set of micro-parameters is prepared once 
 content-addressed run) and loaded by every normal stress of that seed. A test that prepares
 its own sample goes through the same save-and-load step, so both paths start the
 consolidation from identical spheres.
+
+A failed attempt that a retry can cure (see checks.retry_change) is moved to
+`attempt-N/` inside the run directory and the test runs again with a smaller timestep or
+another seed; result.json lists every attempt.
 """
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import math
+import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from yadecal.analysis import ForceLogError, read_force_log, summarize
+from yadecal import checks
+from yadecal.analysis import summarize
 from yadecal.config import Config
 from yadecal.engine import YadeEngine, find_engine, run_script
 from yadecal.scripts import render_shear_script
-from yadecal.store import RESULT_FILE, RunStore, content_key, read_json, write_json_atomic
+from yadecal.store import RESULT_FILE, RunStore, content_key, write_json_atomic
 
 SCRIPT_FILE = "shear.py"
 SAMPLE_FILE = "sample.json"
-SERVO_TOLERANCE = 0.10  # a test whose normal stress strays further during shear is failed
-TAIL_LINES = 15
 
 
 @dataclass(frozen=True)
@@ -38,6 +42,19 @@ class ShearTest:
     @property
     def label(self) -> str:
         return f"sigma={self.normal_stress:g} Pa seed={self.seed}"
+
+    def retried(self, change: str) -> ShearTest:
+        """The next attempt: a smaller timestep (and more time), or another seed."""
+        if change == "another_seed":
+            return dataclasses.replace(self, seed=self.seed + checks.RESEED_OFFSET)
+        config = self.config
+        shear = dataclasses.replace(
+            config.shear, timestep_safety=config.shear.timestep_safety * checks.TIMESTEP_FACTOR
+        )
+        yade = dataclasses.replace(
+            config.yade, timeout_s=config.yade.timeout_s / checks.TIMESTEP_FACTOR
+        )
+        return dataclasses.replace(self, config=dataclasses.replace(config, shear=shear, yade=yade))
 
 
 @dataclass(frozen=True)
@@ -71,10 +88,15 @@ def test_script(test: ShearTest, sample_key: str | None) -> str:
     )
 
 
+def _keys(test: ShearTest, engine: YadeEngine) -> tuple[str | None, str, str]:
+    sample_key = content_key(sample_script(test), engine.version) if test.shared_sample else None
+    script = test_script(test, sample_key)
+    return sample_key, script, content_key(script, engine.version)
+
+
 def test_key(test: ShearTest, engine: YadeEngine) -> str:
     """The run-store key of a test, without running anything."""
-    sample_key = content_key(sample_script(test), engine.version) if test.shared_sample else None
-    return content_key(test_script(test, sample_key), engine.version)
+    return _keys(test, engine)[2]
 
 
 def run_test(
@@ -82,11 +104,7 @@ def run_test(
 ) -> TestRecord:
     """Find the test in the store or run it; `on_start` fires only when YADE really runs."""
     engine = find_engine(test.config.yade.executable)
-    sample_key = None
-    if test.shared_sample:
-        sample_key = content_key(sample_script(test), engine.version)
-    script = test_script(test, sample_key)
-    key = content_key(script, engine.version)
+    key = test_key(test, engine)
     found = store.finished("tests", key)
     if found is not None:
         return TestRecord(found, store.directory("tests", key), reused=True)
@@ -95,22 +113,53 @@ def run_test(
         if found is not None:
             return TestRecord(found, store.directory("tests", key), reused=True)
         on_start()
-        failure = _ensure_sample(test, store, engine, sample_key) if sample_key else None
         run_dir = store.fresh_directory("tests", key)
-        (run_dir / SCRIPT_FILE).write_text(script)
-        if failure is None:
-            outcome = run_script(
-                engine, run_dir / SCRIPT_FILE, test.config.yade.threads, test.config.yade.timeout_s
-            )
-            result = _assess(test, run_dir, outcome.exit_code, outcome.timed_out)
-            result["wall_time_s"] = outcome.wall_time_s
-        else:
-            result = _base_result(test) | failure | {"wall_time_s": 0.0}
-        result["yade_version"] = engine.version
-        result["key"] = key
-        result["sample_key"] = sample_key
+        attempts: list[dict] = []
+        attempt = test
+        while True:
+            result = _attempt(attempt, store, engine, run_dir)
+            attempts.append(_attempt_summary(attempt, result))
+            change = checks.retry_change(result["status"])
+            if result["status"] == "ok" or change is None or len(attempts) > checks.MAX_RETRIES:
+                break
+            _archive(run_dir, len(attempts))
+            attempt = attempt.retried(change)
+        result |= {"attempts": attempts, "key": key, "yade_version": engine.version}
         write_json_atomic(run_dir / RESULT_FILE, result)
         return TestRecord(result, run_dir, reused=False)
+
+
+def _attempt(test: ShearTest, store: RunStore, engine: YadeEngine, run_dir: Path) -> dict:
+    sample_key, script, _ = _keys(test, engine)
+    result = _base_result(test) | {"sample_key": sample_key}
+    if sample_key is not None:
+        failure = _ensure_sample(test, store, engine, sample_key)
+        if failure is not None:
+            return result | failure | {"wall_time_s": 0.0}
+    (run_dir / SCRIPT_FILE).write_text(script)
+    config = test.config
+    outcome = run_script(engine, run_dir / SCRIPT_FILE, config.yade.threads, config.yade.timeout_s)
+    run = checks.FinishedRun(run_dir, outcome.exit_code, outcome.timed_out)
+    return result | _assess(test, run) | {"wall_time_s": outcome.wall_time_s}
+
+
+def _attempt_summary(test: ShearTest, result: dict) -> dict:
+    return {
+        "status": result["status"],
+        "failure_message": result.get("failure_message"),
+        "seed": test.seed,
+        "timestep_safety": test.config.shear.timestep_safety,
+        "wall_time_s": result["wall_time_s"],
+    }
+
+
+def _archive(run_dir: Path, number: int) -> None:
+    """Keep a failed attempt's files for the user, out of the way of the next attempt."""
+    archive = run_dir / f"attempt-{number}"
+    archive.mkdir()
+    for path in run_dir.iterdir():
+        if path.is_file():
+            shutil.move(path, archive / path.name)
 
 
 def _ensure_sample(
@@ -122,19 +171,19 @@ def _ensure_sample(
         if found is None:
             run_dir = store.fresh_directory("samples", sample_key)
             (run_dir / SCRIPT_FILE).write_text(sample_script(test))
+            config = test.config
             outcome = run_script(
-                engine, run_dir / SCRIPT_FILE, test.config.yade.threads, test.config.yade.timeout_s
+                engine, run_dir / SCRIPT_FILE, config.yade.threads, config.yade.timeout_s
             )
-            found = _classify_exit(run_dir, outcome.exit_code, outcome.timed_out) or {
-                "status": "ok"
-            }
-            found["wall_time_s"] = outcome.wall_time_s
+            run = checks.FinishedRun(run_dir, outcome.exit_code, outcome.timed_out)
+            failure = (
+                checks.timed_out(run) or checks.reported_by_script(run) or checks.exit_status(run)
+            )
+            found = _failure_record(failure, run) if failure else {"status": "ok"}
             write_json_atomic(run_dir / RESULT_FILE, found)
     if found["status"] == "ok":
         return None
-    return {k: v for k, v in found.items() if k != "wall_time_s"} | {
-        "failure_message": f"sample preparation failed: {found.get('failure_message', '')}"
-    }
+    return found | {"failure_message": f"sample preparation failed: {found['failure_message']}"}
 
 
 def _base_result(test: ShearTest) -> dict:
@@ -148,45 +197,18 @@ def _base_result(test: ShearTest) -> dict:
     }
 
 
-def _tail(path: Path) -> str:
-    try:
-        return "\n".join(path.read_text(errors="replace").splitlines()[-TAIL_LINES:])
-    except FileNotFoundError:
-        return ""
+def _failure_record(failure: checks.Failure, run: checks.FinishedRun) -> dict:
+    return {"status": failure.kind, "failure_message": failure.message, "output_tail": run.tail()}
 
 
-def _classify_exit(run_dir: Path, exit_code: int | None, timed_out: bool) -> dict | None:
-    """The failure of a YADE process, if it failed: a kind, a message and its output tail."""
-    if timed_out:
-        kind, message = "timeout", "YADE did not finish within yade.timeout_s"
-    elif (run_dir / "failure.json").exists():
-        reported = read_json(run_dir / "failure.json")
-        kind, message = reported["kind"], reported["message"]
-    elif exit_code != 0:
-        kind, message = "script_error", f"YADE exited with status {exit_code}"
-    else:
-        return None
-    return {
-        "status": kind,
-        "failure_message": message,
-        "output_tail": _tail(run_dir / "stderr.txt") or _tail(run_dir / "stdout.txt"),
-    }
-
-
-def _assess(test: ShearTest, run_dir: Path, exit_code: int | None, timed_out: bool) -> dict:
-    """Turn a finished YADE run into the test's result record, with its checks."""
-    result = _base_result(test)
-    failure = _classify_exit(run_dir, exit_code, timed_out)
+def _assess(test: ShearTest, run: checks.FinishedRun) -> dict:
+    """Turn a finished YADE run into the test's result fields, checks first."""
+    failure = checks.first_failure(run)
     if failure is not None:
-        return result | failure
-    try:
-        scene = json.loads((run_dir / "scene.json").read_text())
-        log = read_force_log(run_dir / "force_log.csv")
-        summary = summarize(log, test.normal_stress, test.config.shear.displacement)
-    except (FileNotFoundError, json.JSONDecodeError, ForceLogError) as err:
-        return result | {"status": "bad_log", "failure_message": str(err)}
-    result |= summary.to_dict()
-    result |= {
+        return _failure_record(failure, run)
+    scene = run.scene
+    summary = summarize(run.log, test.normal_stress, test.config.shear.displacement)
+    result = summary.to_dict() | {
         "n_particles": scene["n_particles"],
         "n_escaped": scene["n_escaped"],
         "steps": scene["steps"],
@@ -197,14 +219,9 @@ def _assess(test: ShearTest, run_dir: Path, exit_code: int | None, timed_out: bo
         "phases": scene["phases"],
         "status": "ok",
     }
-    if scene["n_escaped"] > 0:
-        result |= {"status": "escaped", "failure_message": f"{scene['n_escaped']} escaped"}
-    elif summary.servo_max_rel_error > SERVO_TOLERANCE:
-        result |= {
-            "status": "servo_lost",
-            "failure_message": f"normal stress off by {summary.servo_max_rel_error:.1%} "
-            f"during shear (limit {SERVO_TOLERANCE:.0%})",
-        }
+    failure = checks.servo_held(summary.servo_max_rel_error)
+    if failure is not None:
+        result |= _failure_record(failure, run)
     return result
 
 

@@ -1,0 +1,137 @@
+"""Failure detection for one finished YADE run: small checks, each with one job.
+
+Each check looks at one thing (the exit, the force log, escapes, the servo) and returns a
+Failure or None; the first failure decides the test's status. The retry policy says which
+failures a new attempt can cure and how the attempt differs.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from yadecal.analysis import ForceLogError, NonFiniteLogError, read_force_log
+
+SERVO_TOLERANCE = 0.10  # a test whose normal stress strays further during shear is failed
+TAIL_LINES = 15
+
+
+@dataclass(frozen=True)
+class Failure:
+    kind: str
+    message: str
+
+
+@dataclass
+class FinishedRun:
+    """What a check may look at; checks fill in `scene` and `log` as they read them."""
+
+    run_dir: Path
+    exit_code: int | None
+    timed_out: bool
+    scene: dict = field(default_factory=dict)
+    log: pd.DataFrame | None = None
+
+    def tail(self) -> str:
+        for name in ("stderr.txt", "stdout.txt"):
+            try:
+                text = (self.run_dir / name).read_text(errors="replace")
+            except FileNotFoundError:
+                continue
+            if text.strip():
+                return "\n".join(text.splitlines()[-TAIL_LINES:])
+        return ""
+
+
+def timed_out(run: FinishedRun) -> Failure | None:
+    if run.timed_out:
+        return Failure("timeout", "YADE did not finish within yade.timeout_s and was killed")
+    return None
+
+
+def reported_by_script(run: FinishedRun) -> Failure | None:
+    """The script's own diagnosis (bad packing, not settled, exploded, escaped, ...)."""
+    path = run.run_dir / "failure.json"
+    if path.exists():
+        reported = json.loads(path.read_text())
+        return Failure(reported["kind"], reported["message"])
+    return None
+
+
+def exit_status(run: FinishedRun) -> Failure | None:
+    if run.exit_code != 0:
+        return Failure("script_error", f"YADE exited with status {run.exit_code}")
+    return None
+
+
+def scene_written(run: FinishedRun) -> Failure | None:
+    try:
+        run.scene = json.loads((run.run_dir / "scene.json").read_text())
+    except (FileNotFoundError, json.JSONDecodeError) as err:
+        return Failure("bad_log", f"scene.json missing or unreadable: {err}")
+    return None
+
+
+def force_log_complete(run: FinishedRun) -> Failure | None:
+    try:
+        run.log = read_force_log(run.run_dir / "force_log.csv")
+    except NonFiniteLogError as err:
+        return Failure("exploded", str(err))
+    except ForceLogError as err:
+        return Failure("bad_log", str(err))
+    return None
+
+
+def nothing_escaped(run: FinishedRun) -> Failure | None:
+    if run.scene["n_escaped"] > 0:
+        return Failure("escaped", f"{run.scene['n_escaped']} particle(s) left the box")
+    return None
+
+
+CHECKS: tuple[Callable[[FinishedRun], Failure | None], ...] = (
+    timed_out, reported_by_script, exit_status, scene_written, force_log_complete,
+    nothing_escaped,
+)
+
+
+def first_failure(run: FinishedRun) -> Failure | None:
+    for check in CHECKS:
+        failure = check(run)
+        if failure is not None:
+            return failure
+    return None
+
+
+def servo_held(servo_max_rel_error: float) -> Failure | None:
+    """Applied after the log is summarised: the strength of a test whose normal stress
+    strayed is the strength at another normal stress."""
+    if servo_max_rel_error > SERVO_TOLERANCE:
+        return Failure(
+            "servo_lost",
+            f"normal stress off by {servo_max_rel_error:.1%} during shear "
+            f"(limit {SERVO_TOLERANCE:.0%})",
+        )
+    return None
+
+
+# Retry policy: what a new attempt changes, for the failures a new attempt can cure.
+# An error in the script, an escape through the walls or a servo that lost the stress would
+# only happen again; a timestep too large for the contacts shows as an explosion, a hang or
+# a sample that never comes to rest; a cloud that does not fit may fit with another seed.
+MAX_RETRIES = 2
+TIMESTEP_FACTOR = 0.25
+RESEED_OFFSET = 1000
+SMALLER_TIMESTEP = frozenset({"exploded", "timeout", "not_settled", "not_consolidated"})
+ANOTHER_SEED = frozenset({"bad_packing"})
+
+
+def retry_change(kind: str) -> str | None:
+    if kind in SMALLER_TIMESTEP:
+        return "smaller_timestep"
+    if kind in ANOTHER_SEED:
+        return "another_seed"
+    return None
