@@ -229,6 +229,9 @@ class ShearSection:
     damping: float = _key(_FRACTION, 0.2)
     timestep_safety: float = _key(_UNIT, 0.5)
     log_points: int = _key(_Number(10, integer=True), 100)
+    # Friction while the sample is poured and settled; None = material.friction_deg. Fixed,
+    # every friction value is compared on the same packings (common random numbers).
+    preparation_friction_deg: float | None = _key(_ANGLE, None)
 
 
 @dataclass(frozen=True, kw_only=True)

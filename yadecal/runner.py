@@ -23,7 +23,7 @@ from yadecal import checks
 from yadecal.analysis import summarize
 from yadecal.config import Config
 from yadecal.engine import YadeEngine, find_engine, run_script
-from yadecal.scripts import render_shear_script
+from yadecal.scripts import preparation_friction_deg, render_shear_script
 from yadecal.store import RESULT_FILE, RunStore, content_key, write_json_atomic
 
 SCRIPT_FILE = "shear.py"
@@ -69,8 +69,13 @@ class TestRecord:
 
 
 def sample_script(test: ShearTest) -> str:
-    """Preparation does not depend on the normal stress or on cohesion (bonds come later)."""
-    config = test.config.with_material(normal_cohesion=0.0, shear_cohesion=0.0)
+    """Preparation does not depend on the normal stress or on cohesion (bonds come later),
+    nor on the test's friction when shear.preparation_friction_deg fixes it."""
+    config = test.config.with_material(
+        normal_cohesion=0.0,
+        shear_cohesion=0.0,
+        friction_deg=preparation_friction_deg(test.config),
+    )
     return render_shear_script(
         config, normal_stress=0.0, seed=test.seed, mode="prepare", sample_file=SAMPLE_FILE
     )

@@ -44,6 +44,12 @@ class Protocol:
         return cls(consolidate_max_speed=10.0 * velocity, shear_max_speed=10.0 * velocity)
 
 
+def preparation_friction_deg(config: Config) -> float:
+    """The friction of the particles while they are poured and settled."""
+    prepared = config.shear.preparation_friction_deg
+    return config.material.friction_deg if prepared is None else prepared
+
+
 def python_literal(value: object) -> str:
     """Render a value as a Python literal; refuse anything that is not plain data."""
     if isinstance(value, jinja2.Undefined):  # a template variable the caller did not pass
@@ -105,6 +111,7 @@ def render_shear_script(
             particles=config.particles,
             material=config.material,
             friction_rad=math.radians(config.material.friction_deg),
+            preparation_friction_rad=math.radians(preparation_friction_deg(config)),
             wall_friction_rad=math.radians(config.walls.friction_deg),
             normal_stress=float(normal_stress),
             shear=config.shear,
