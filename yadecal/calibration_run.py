@@ -4,6 +4,7 @@ points becomes failure lines run in one parallel batch, and the outcome becomes 
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -62,6 +63,7 @@ class YadeEvaluator:
         self.executor = executor
         self.batches = 0
         self.lines: dict[tuple, LineRun] = {}
+        self.failures: Counter[str] = Counter()
 
     def __call__(self, points: list[dict[str, float]]) -> list[LineEvaluation]:
         self.batches += 1
@@ -74,6 +76,7 @@ class YadeEvaluator:
             )
         finally:
             progress.close()
+        self.failures.update(r.result["status"] for r in records if not r.ok)
         per_line = len(tests) // len(points)
         evaluations = []
         for index, point in enumerate(points):
@@ -100,12 +103,15 @@ def _point_key(point: dict[str, float]) -> tuple:
     return tuple(sorted(point.items()))
 
 
-def run_calibration(config: Config, out: Path, executor: Executor, log) -> Outcome:
+def run_calibration(
+    config: Config, out: Path, executor: Executor, log
+) -> tuple[Outcome, Counter[str]]:
+    """The outcome, and the failed tests of this session by kind (they do not stop it)."""
     store = RunStore(out / "runs")
     evaluator = YadeEvaluator(config, store, executor)
     outcome = calibrate(problem_of(config), evaluator, Journal(out / "journal.jsonl"), log)
     write_report(config, outcome, evaluator, out)
-    return outcome
+    return outcome, evaluator.failures
 
 
 def write_report(config: Config, outcome: Outcome, evaluator: YadeEvaluator, out: Path) -> None:

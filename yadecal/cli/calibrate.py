@@ -46,10 +46,15 @@ def calibrate(config: Path, out: Path, jobs):
     with output_directory(out):
         executor = LocalExecutor(jobs or loaded.executor.jobs)
         try:
-            outcome = run_calibration(loaded, out, executor, lambda s: click.echo(s, err=True))
+            outcome, failures = run_calibration(
+                loaded, out, executor, lambda s: click.echo(s, err=True)
+            )
         except CalibrationError as err:
             raise click.ClickException(str(err)) from None
         _summary(outcome, out)
+        if failures:
+            kinds = ", ".join(f"{n} {kind}" for kind, n in failures.most_common())
+            click.echo(f"failed shear tests (left out of their lines): {kinds}; see {out}/runs")
     sys.exit(outcome.exit_code)
 
 
