@@ -4,8 +4,10 @@ import click
 
 from yadecal import __version__
 from yadecal.cli.calibrate import calibrate
+from yadecal.cli.campaign import campaign
 from yadecal.cli.render import render
 from yadecal.cli.shear import shear
+from yadecal.cli.status import status
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -22,3 +24,5 @@ def main():
 main.add_command(calibrate)
 main.add_command(render)
 main.add_command(shear)
+main.add_command(campaign)
+main.add_command(status)

@@ -1,0 +1,118 @@
+"""The Dask backend: a LocalCluster runs a campaign to the same points as the local pool,
+and a job-queue config renders the batch script it would submit (no scheduler needed)."""
+
+from __future__ import annotations
+
+import io
+import time
+from types import SimpleNamespace
+
+import pytest
+
+from tests.conftest import ROOT
+from tests.test_campaign_yade import write_campaign, yadecal
+from yadecal.campaign import parse_campaign
+from yadecal.dask_executor import (
+    BackendError,
+    DaskExecutor,
+    ExecutorSettings,
+    job_script,
+    make_executor,
+)
+from yadecal.progress import Progress
+
+distributed = pytest.importorskip("distributed")
+pytest.importorskip("dask_jobqueue")
+
+
+def jobqueue_campaign(jobqueue: dict) -> dict:
+    return {
+        "base": "tiny.toml",
+        "design": {"kind": "grid", "values": {"material.friction_deg": [20, 30]}},
+        "executor": {"kind": "dask", "jobs": 8, "jobqueue": jobqueue},
+    }
+
+
+def test_slurm_job_script_carries_the_jobqueue_settings():
+    loaded = parse_campaign(jobqueue_campaign({
+        "kind": "slurm", "queue": "short", "account": "geomech", "walltime": "02:30:00",
+        "cores": 4, "memory": "8GiB", "job_script_prologue": ["module load yade"],
+        "job_extra_directives": ["--constraint=skylake"],
+    }), "c.campaign.toml", ROOT / "campaigns")
+    text = job_script(loaded.executor.jobqueue)
+    for line in ("#SBATCH -p short", "#SBATCH -A geomech", "#SBATCH -t 02:30:00",
+                 "#SBATCH --cpus-per-task=4", "#SBATCH --mem=8G",
+                 "#SBATCH --constraint=skylake", "module load yade"):
+        assert line in text.splitlines(), (line, text)
+    # processes default to cores: one single-threaded worker per YADE process
+    assert "--nthreads 1" in text and "--nworkers 4" in text
+
+
+def test_pbs_job_script_carries_the_jobqueue_settings():
+    loaded = parse_campaign(jobqueue_campaign({
+        "kind": "pbs", "queue": "workq", "walltime": "01:00:00", "cores": 8,
+        "processes": 4, "memory": "16GiB",
+    }), "c.campaign.toml", ROOT / "campaigns")
+    text = job_script(loaded.executor.jobqueue)
+    assert "#PBS -q workq" in text and "#PBS -l walltime=01:00:00" in text
+    assert "ncpus=8" in text and "mem=16GB" in text and "--nthreads 2" in text
+
+
+def test_a_job_queue_without_its_submit_command_says_where_to_run(monkeypatch, tmp_path):
+    monkeypatch.setenv("PATH", str(tmp_path))
+    loaded = parse_campaign(jobqueue_campaign({
+        "kind": "slurm", "walltime": "01:00:00", "cores": 2, "memory": "4GB",
+    }), "c.campaign.toml", ROOT / "campaigns")
+    with pytest.raises(BackendError, match="sbatch, which is not on PATH"):
+        with make_executor(loaded.executor):
+            pass
+
+
+def _work(item: int, on_start):
+    """Odd items "run" (and report their start), even ones are found in the store."""
+    if item == 99:
+        raise RuntimeError("broken test")
+    if item % 2:
+        on_start()
+        time.sleep(0.05 * item)
+    return SimpleNamespace(item=item, reused=not item % 2, ok=True, result={"wall_time_s": 1})
+
+
+def test_dask_executor_keeps_order_and_balances_the_running_count():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            progress = Progress(8, "tasks", stream=io.StringIO())
+            results = DaskExecutor(client).map(_work, list(range(8)), progress)
+            assert [r.item for r in results] == list(range(8))
+            assert (progress.done, progress.reused, progress.running) == (8, 4, 0)
+            assert len(progress.run_seconds) == 4
+            with pytest.raises(RuntimeError, match="broken test"):
+                DaskExecutor(client).map(_work, [1, 99, 3], Progress(3, stream=io.StringIO()))
+
+
+def test_local_settings_make_the_local_pool():
+    with make_executor(ExecutorSettings(jobs=3)) as executor:
+        assert executor.jobs == 3
+
+
+@pytest.mark.yade
+def test_local_cluster_gives_the_same_points_as_the_local_pool(tmp_path):
+    values = {"material.friction_deg": [25]}  # one point, 3 normal stresses
+    local_file = write_campaign(tmp_path / "local.campaign.toml", "grid", "values", values)
+    local = yadecal("campaign", str(local_file), "--out", str(tmp_path / "local"), "--jobs", "2")
+    assert local.returncode == 0, local.stderr
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
+        executor = f'[executor]\nkind = "dask"\naddress = "{cluster.scheduler_address}"\n'
+        dask_file = write_campaign(tmp_path / "dask.campaign.toml", "grid", "values", values,
+                                   executor)
+        remote = yadecal("campaign", str(dask_file), "--out", str(tmp_path / "dask"))
+    assert remote.returncode == 0, remote.stderr
+    for done in (local, remote):
+        assert "3 tests: 3 run, 0 reused, 0 failed" in done.stdout
+    assert "3/3 finished (0 reused), 0 running, 0 failed" in remote.stderr
+    assert (tmp_path / "dask" / "points.csv").read_text() == (
+        tmp_path / "local" / "points.csv").read_text()

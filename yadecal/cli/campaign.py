@@ -1,0 +1,109 @@
+"""`yadecal campaign`: every point of a design of experiments, each a whole failure line."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import click
+
+from yadecal.campaign import (
+    PLAN_FILE,
+    Campaign,
+    census,
+    describe,
+    load_campaign,
+    plan,
+    run_campaign,
+    write_outputs,
+    write_plan,
+    write_scripts,
+)
+from yadecal.cli.common import InputError, check_engine, jobs_option, out_option, output_directory
+from yadecal.config import ConfigError
+from yadecal.dask_executor import BackendError, job_script, make_executor
+from yadecal.engine import find_engine
+from yadecal.progress import Progress
+from yadecal.store import RunStore
+
+
+@click.command()
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@out_option("yadecal-campaign")
+@jobs_option
+@click.option("--dry-run", is_flag=True,
+              help="Validate every point, count the tests, write each test's YADE script "
+                   "to DIR/dry-run/<point>/ (as `yadecal render` prints it, preparing its "
+                   "own sample) and, with [executor.jobqueue], the batch job script; run "
+                   "nothing.")
+def campaign(file: Path, out: Path, jobs, dry_run: bool):
+    """Run the campaign FILE: a base config and a [design] of parameter values.
+
+    Each design point is a whole failure line of the base (every normal stress x every
+    repeat, the same seeds at every point). All tests of all points run as one batch on
+    the [executor] of FILE (local pool or Dask). DIR gets points.csv (phi and c per
+    point), tests.csv, parameters.png, maps.png (two-parameter grids) and campaign.json
+    (the plan `yadecal status DIR` reads). Finished tests are kept in DIR/runs: run the
+    command again to resume.
+    """
+    try:
+        loaded = load_campaign(file)
+    except ConfigError as err:
+        raise InputError(str(err)) from None
+    settings = loaded.executor
+    if jobs is not None:
+        if settings.address is not None:
+            raise InputError(f"--jobs: the workers of the Dask scheduler at {settings.address} "
+                             f"(executor.address in {file}) decide how many tests run; "
+                             f"drop --jobs")
+        settings = replace(settings, jobs=jobs)
+    check_engine(loaded.base)
+    engine = find_engine(loaded.base.yade.executable)
+    with output_directory(out):
+        store = RunStore(out / "runs")
+        planned = plan(loaded, engine)
+        count = census(loaded, planned, store)
+        click.echo(f"{count.n_points} design points, {count.n_tests} YADE tests, "
+                   f"{count.n_finished} already in the store")
+        if dry_run:
+            _dry_run(loaded, planned, out, settings)
+            return
+        write_plan(out / PLAN_FILE, loaded, planned)
+        name = file.name.removesuffix(".toml").removesuffix(".campaign")
+        progress = Progress(count.n_tests, f"campaign {name}")
+        try:
+            with make_executor(settings) as executor:
+                run = run_campaign(loaded, planned, store, executor, progress)
+        except BackendError as err:
+            raise click.ClickException(f"{file}: {err}") from None
+        finally:
+            progress.close()
+        points = write_outputs(loaded, run, out)
+    click.echo(f"{len(run.records)} tests: {run.n_run} run, {run.n_reused} reused, "
+               f"{run.n_failed} failed")
+    for index, (point, line) in enumerate(zip(loaded.points, run.lines, strict=True)):
+        row = points.iloc[index]
+        fits = "; ".join(
+            f"{strength} phi = {row[f'{strength}_phi_deg']:.2f} deg, "
+            f"c = {row[f'{strength}_c_pa']:.0f} Pa"
+            for strength in line.fits
+        )
+        click.echo(f"point {index} ({describe(point)}): "
+                   + (fits or f"no fit: {row['fit_error']}"))
+    click.echo(f"results in {out}")
+    if not any(line.fits for line in run.lines):
+        raise click.ClickException("no failure line could be fitted at any point")
+
+
+def _dry_run(loaded: Campaign, planned, out: Path, settings) -> None:
+    directory = out / "dry-run"
+    scripts = write_scripts(planned, directory)
+    click.echo(f"{len(scripts)} scripts in {directory}")
+    if settings.jobqueue is not None:
+        try:
+            text = job_script(settings.jobqueue)
+        except BackendError as err:
+            raise click.ClickException(f"{loaded.source}: {err}") from None
+        (directory / "job_script.sh").write_text(text)
+        click.echo(f"batch job script in {directory / 'job_script.sh'}")
+    click.echo("dry run: nothing ran")

@@ -1,0 +1,109 @@
+"""`yadecal status`: what a campaign or calibration directory has done, read from its store.
+
+It only reads (and tries test locks without waiting), so it is safe while a command runs.
+A test is running when its lock in DIR/runs/locks is held: the lock dies with its process,
+so a directory without result.json whose lock is free was left by an interrupted run.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import click
+
+from yadecal.campaign import PLAN_FILE
+from yadecal.cli.common import InputError
+from yadecal.store import RunStore, file_lock
+
+
+@dataclass(frozen=True)
+class TestState:
+    key: str
+    state: str  # ok | failed | running | interrupted | pending
+    label: str
+    result: dict | None
+
+
+def _planned(directory: Path) -> dict[str, str] | None:
+    """Test key -> label from the campaign plan, or None when there is none."""
+    path = directory / PLAN_FILE
+    if not path.exists():
+        return None
+    try:
+        plan = json.loads(path.read_text())
+        return {
+            test["key"]: f"point {point['point']}, sigma {test['normal_stress_pa']:g} Pa, "
+                         f"seed {test['seed']}"
+            for point in plan["points"]
+            for test in point["tests"]
+        }
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise click.ClickException(f"{path}: unreadable plan ({err}); run the campaign "
+                                   f"command again to rewrite it") from None
+
+
+def _held(lock: Path) -> bool:
+    if not lock.exists():  # never claimed; do not create lock files in someone's store
+        return False
+    with file_lock(lock, blocking=False) as acquired:
+        return not acquired
+
+
+def survey(directory: Path) -> tuple[list[TestState], bool]:
+    """Every known test's state, and whether a campaign plan listed them."""
+    store = RunStore(directory / "runs")
+    planned = _planned(directory)
+    keys = dict.fromkeys(planned or {})
+    keys |= dict.fromkeys(sorted(p.name for p in (store.root / "tests").glob("*") if p.is_dir()))
+    keys |= dict.fromkeys(sorted(p.name.removeprefix("tests-").removesuffix(".lock")
+                                 for p in (store.root / "locks").glob("tests-*.lock")))
+    states = []
+    for key in keys:
+        result = store.finished("tests", key)
+        if result is not None:
+            state = "ok" if result.get("status") == "ok" else "failed"
+        elif _held(store.root / "locks" / f"tests-{key}.lock"):
+            state = "running"
+        elif store.directory("tests", key).exists() or planned is None:
+            state = "interrupted"
+        else:
+            state = "pending"
+        label = (planned or {}).get(key) or (
+            f"sigma {result['normal_stress_pa']:g} Pa, seed {result['seed']}"
+            if result and "normal_stress_pa" in result else "")
+        states.append(TestState(key, state, label, result))
+    return states, planned is not None
+
+
+@click.command()
+@click.argument("directory", type=click.Path(file_okay=False, path_type=Path))
+def status(directory: Path):
+    """Count the finished, failed, running and pending tests of DIRECTORY.
+
+    DIRECTORY is the --out of `yadecal campaign`, `calibrate` or `shear`. Pending tests
+    are known only for a campaign (from its campaign.json plan); elsewhere only tests that
+    were started are seen. Failed tests are listed with their status and message.
+    """
+    if not (directory / "runs").is_dir():
+        raise InputError(f"{directory}: no run store {directory / 'runs'}; expected the --out "
+                         f"directory of yadecal campaign, calibrate or shear")
+    states, planned = survey(directory)
+    counts = Counter(state.state for state in states)
+    finished = counts["ok"] + counts["failed"]
+    pending = counts["pending"] + counts["interrupted"]
+    click.echo(f"{directory}: {len(states)} tests "
+               + ("in the campaign plan" if planned else "in the store (no campaign plan)"))
+    click.echo(f"finished {finished} ({counts['ok']} ok, {counts['failed']} failed), "
+               f"running {counts['running']}, pending {pending}"
+               + (f" ({counts['interrupted']} interrupted, will run again)"
+                  if counts["interrupted"] else ""))
+    failed = [state for state in states if state.state == "failed"]
+    if failed:
+        click.echo("failed tests:")
+    for state in failed:
+        result = state.result
+        click.echo(f"  {state.label or state.key}: {result.get('status')}: "
+                   f"{result.get('failure_message', '')} [runs/tests/{state.key}]")

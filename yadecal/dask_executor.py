@@ -1,0 +1,206 @@
+"""Run shear tests on a Dask cluster: an existing scheduler, or Slurm/PBS jobs it submits.
+
+Every test is one task. The workers write into the same run store as a local run, so they
+must see the same filesystem as the command (a shared home, project or scratch directory)
+and have YADE installed; flock must work there, as the store's claims rely on it.
+
+Dask is an optional extra (`pip install 'yadecal[dask]'`), imported only when used.
+"""
+
+from __future__ import annotations
+
+import shutil
+import threading
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+from yadecal.engine import kill_all
+from yadecal.executors import Executor, LocalExecutor
+
+PLACEHOLDER_SCHEDULER = "tcp://<scheduler-address>:8786"
+INSTALL_HINT = "install the Dask extra: python3 -m pip install 'yadecal[dask]'"
+
+
+class BackendError(RuntimeError):
+    """The Dask backend is missing or unreachable; the message says how to fix it."""
+
+
+@dataclass(frozen=True)
+class JobqueueSettings:
+    """A batch job of Dask workers; each worker thread runs one YADE process at a time."""
+
+    kind: str  # "slurm" | "pbs"
+    cores: int  # worker threads per job, i.e. concurrent tests per job
+    memory: str  # per job, e.g. "16GB"
+    walltime: str  # e.g. "02:00:00"
+    processes: int | None = None  # worker processes per job; None = cores (1 thread each)
+    queue: str | None = None
+    account: str | None = None
+    interface: str | None = None  # network interface of workers and scheduler, e.g. "ib0"
+    local_directory: str | None = None  # worker scratch space (not the run store)
+    log_directory: str | None = None  # where the batch system writes the jobs' output
+    python: str | None = None  # interpreter on the nodes [default: this one]
+    job_script_prologue: tuple[str, ...] = ()  # shell lines before the worker starts
+    job_extra_directives: tuple[str, ...] = ()  # extra #SBATCH / #PBS options
+
+    @property
+    def workers_per_job(self) -> int:
+        return self.processes or self.cores
+
+    def job_kwargs(self) -> dict:
+        """Keyword arguments of dask-jobqueue's cluster and job classes."""
+        kwargs = {
+            "cores": self.cores,
+            "memory": self.memory,
+            "walltime": self.walltime,
+            "processes": self.workers_per_job,
+            "job_script_prologue": list(self.job_script_prologue),
+            "job_extra_directives": list(self.job_extra_directives),
+        }
+        optional = ("queue", "account", "interface", "local_directory", "log_directory", "python")
+        kwargs |= {name: getattr(self, name) for name in optional if getattr(self, name)}
+        return kwargs
+
+
+@dataclass(frozen=True)
+class ExecutorSettings:
+    """Where tests run; `kind` and `address` mean what they mean in a config's [executor].
+
+    `jobs` is the number of concurrent YADE processes: the local pool size, or the number of
+    Dask workers a job queue is scaled to (jobs / processes batch jobs). With an `address`
+    the scheduler's own workers decide, so it is unset.
+    """
+
+    kind: str = "local"
+    jobs: int | None = None
+    address: str | None = None
+    jobqueue: JobqueueSettings | None = None
+
+
+def _cluster_class(kind: str):
+    try:
+        from dask_jobqueue import PBSCluster, SLURMCluster
+    except ImportError as err:
+        message = f"executor.jobqueue needs dask-jobqueue ({err}); {INSTALL_HINT}"
+        raise BackendError(message) from None
+    return {"slurm": SLURMCluster, "pbs": PBSCluster}[kind]
+
+
+def job_script(jobqueue: JobqueueSettings, scheduler: str = PLACEHOLDER_SCHEDULER) -> str:
+    """The batch script every job would run: `cluster.job_script()` without starting the
+    cluster's scheduler, so it can be reviewed (or tested) on a machine with no queue."""
+    job_class = _cluster_class(jobqueue.kind).job_cls
+    return job_class(scheduler, name="dask-worker", **jobqueue.job_kwargs()).job_script()
+
+
+def _distributed():
+    try:
+        import distributed
+    except ImportError as err:
+        message = f"executor kind 'dask' needs distributed ({err}); {INSTALL_HINT}"
+        raise BackendError(message) from None
+    return distributed
+
+
+@contextmanager
+def make_executor(settings: ExecutorSettings) -> Iterator[Executor]:
+    """The executor of the settings, with its client and cluster closed on exit."""
+    if settings.kind == "local":
+        yield LocalExecutor(settings.jobs)
+        return
+    distributed = _distributed()
+    if settings.address is not None:
+        try:
+            client = distributed.Client(settings.address)
+        except OSError as err:
+            raise BackendError(
+                f"cannot reach the Dask scheduler at executor.address {settings.address!r}: "
+                f"{err}; start it (dask scheduler) or correct the address"
+            ) from None
+        with client:
+            yield DaskExecutor(client)
+        return
+    jobqueue = settings.jobqueue
+    cluster_class = _cluster_class(jobqueue.kind)
+    submit = cluster_class.job_cls.submit_command
+    if shutil.which(submit) is None:  # else the jobs fail in the background and nothing runs
+        raise BackendError(f"executor.jobqueue.kind {jobqueue.kind!r} submits jobs with "
+                           f"{submit}, which is not on PATH; run the campaign on a login node "
+                           f"of the cluster")
+    with cluster_class(**jobqueue.job_kwargs()) as cluster:
+        cluster.scale(settings.jobs or jobqueue.workers_per_job)
+        with distributed.Client(cluster) as client:
+            yield DaskExecutor(client)
+
+
+def _remote(work, item, topic: str, index: int):
+    """Runs on a worker: `on_start` cannot reach the command's progress line directly, so it
+    logs an event the command subscribes to."""
+    from distributed import get_worker
+
+    worker = get_worker()
+    return work(item, lambda: worker.log_event(topic, index))
+
+
+class DaskExecutor:
+    """The Executor interface on a Dask client: one task per item, results in item order.
+
+    A test counts as running when its worker reports the start through the scheduler's
+    event stream, so the count lags by a round trip; a test whose worker was lost (walltime,
+    preemption) is retried on another worker by Dask and counted as running once.
+    Interrupting the command cancels the queued tests. Tests already running on the workers
+    of an external scheduler finish and land in the store, where the next command finds
+    them; a job-queue cluster ends with the command, and its batch jobs with it.
+    """
+
+    def __init__(self, client):
+        self.client = client
+
+    def map(self, work, items, progress):
+        distributed = _distributed()
+        topic = f"yadecal-started-{uuid.uuid4().hex}"
+        lock = threading.Lock()
+        started: set[int] = set()
+        done: set[int] = set()
+
+        def on_started(event) -> None:
+            index = event[1]
+            with lock:
+                if index in started or index in done:
+                    return
+                started.add(index)
+            progress.started()
+
+        self.client.subscribe_topic(topic, on_started)
+        futures = {
+            self.client.submit(_remote, work, item, topic, index, pure=False): index
+            for index, item in enumerate(items)
+        }
+        results: list = [None] * len(items)
+        pending = set(futures)
+        try:
+            while pending:
+                try:
+                    distributed.wait(pending, timeout=1.0, return_when="FIRST_COMPLETED")
+                except TimeoutError:
+                    pass
+                for future in [f for f in pending if f.done()]:
+                    pending.discard(future)
+                    index = futures[future]
+                    results[index] = record = future.result()
+                    with lock:
+                        done.add(index)
+                        unseen = index not in started and not getattr(record, "reused", False)
+                    if unseen:  # finished before its start event arrived
+                        progress.started()
+                    progress.finished(record)
+                progress.refresh()
+        except BaseException:
+            self.client.cancel(list(pending))
+            kill_all()  # YADE processes of in-process workers (LocalCluster(processes=False))
+            raise
+        finally:
+            self.client.unsubscribe_topic(topic)
+        return results
