@@ -7,6 +7,7 @@ The scene is the tiny one with 3 normal stresses (a failure line needs 3 tests),
 from __future__ import annotations
 
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -106,7 +107,8 @@ def test_dry_run_renders_every_script_and_runs_nothing(grid, tmp_path):
 
 @pytest.fixture(scope="module")
 def interrupted(tmp_path_factory):
-    """A one-at-a-time campaign killed after its first finished test, then resumed."""
+    """A one-at-a-time campaign killed at a random moment after its first finished test
+    (the delay is printed, to replay a failure), then resumed."""
     directory = tmp_path_factory.mktemp("oat")
     file = write_campaign(directory / "oat.campaign.toml", "one_at_a_time", "levels",
                           {"material.friction_deg": [25, 35]})  # 25 is the base: 2 points
@@ -120,7 +122,9 @@ def interrupted(tmp_path_factory):
     while not list(out.glob("runs/tests/*/result.json")):
         assert time.monotonic() < deadline and process.poll() is None
         time.sleep(0.2)
-    time.sleep(2)  # inside the next test
+    delay = random.Random().uniform(0.0, 8.0)
+    print(f"killing the campaign {delay:.2f} s after its first finished test")
+    time.sleep(delay)
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
     finished = {p: p.stat().st_mtime_ns for p in out.glob("runs/tests/*/result.json")}

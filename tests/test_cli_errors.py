@@ -288,3 +288,16 @@ def test_help_through_a_real_process():
     assert done.returncode == 0
     for option in ("--normal-stress", "--seed", "--out", "--jobs", "--own-samples"):
         assert option in done.stdout
+
+
+def test_disk_full_is_one_line_and_says_what_is_kept(tmp_path, fake_engine, monkeypatch):
+    import errno
+
+    def full(*_args, **_kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "x.json"))
+
+    monkeypatch.setattr(shear_module, "run_test", full)
+    result = invoke("shear", TINY, "--normal-stress", "1e4", "--out", tmp_path / "out")
+    assert result.exit_code == 1
+    line = one_line(result.output)
+    assert "disk full" in line and "finished tests are kept" in line

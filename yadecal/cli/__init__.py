@@ -1,5 +1,7 @@
 """The `yadecal` command: one module per subcommand, no simulation logic here."""
 
+import errno
+
 import click
 
 from yadecal import __version__
@@ -10,7 +12,22 @@ from yadecal.cli.shear import shear
 from yadecal.cli.status import status
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Commands(click.Group):
+    """Turns a full disk into one line instead of a traceback, whatever command hit it."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except OSError as err:
+            if err.errno != errno.ENOSPC:
+                raise
+            raise click.ClickException(
+                f"disk full writing {err.filename or 'results'}: free space and run the same "
+                "command again; finished tests are kept"
+            ) from None
+
+
+@click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="yadecal")
 def main():
     """Calibrate YADE DEM micro-parameters against a Jenike shear test.
