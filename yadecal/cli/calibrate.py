@@ -59,7 +59,7 @@ def calibrate(config: Path, out: Path, jobs):
 
 
 def _summary(outcome: Outcome, out: Path) -> None:
-    click.echo(outcome.message)
+    click.echo(f"status: {outcome.status.name} (exit {outcome.exit_code})")
     click.echo("Jacobian d(macro)/d(parameter):")
     names = outcome.jacobian_columns
     click.echo("  " + " " * 10 + "".join(f"{name:>20}" for name in names))
