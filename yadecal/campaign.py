@@ -12,14 +12,21 @@ import copy
 import itertools
 import math
 import re
-import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
 import pandas as pd
 
 from yadecal.campaign_plots import plot_maps, plot_parameters
-from yadecal.config import Config, ConfigError, _found, _suggest, load_config, parse_config
+from yadecal.config import (
+    Config,
+    ConfigError,
+    _found,
+    _suggest,
+    load_config,
+    parse_config,
+    read_toml,
+)
 from yadecal.dask_executor import ExecutorSettings, JobqueueSettings
 from yadecal.designs import Design, Grid, LatinHypercube, OneAtATime, Point, parse_design
 from yadecal.engine import YadeEngine
@@ -27,7 +34,14 @@ from yadecal.executors import Executor
 from yadecal.failure_line import LineRun, design, fit_records
 from yadecal.fitting import STRENGTHS
 from yadecal.progress import Progress
-from yadecal.runner import ShearTest, TestRecord, run_test, sample_script, test_key
+from yadecal.runner import (
+    RecordCounts,
+    ShearTest,
+    TestRecord,
+    run_test,
+    sample_script,
+    test_key,
+)
 from yadecal.scripts import render_shear_script
 from yadecal.store import RunStore, write_json_atomic
 
@@ -64,15 +78,7 @@ def describe(point: Point) -> str:
 
 def load_campaign(path: str | Path) -> Campaign:
     """Read and validate a campaign file and every config it makes, running nothing."""
-    source = str(path)
-    try:
-        with open(path, "rb") as file:
-            data = tomllib.load(file)
-    except OSError as err:
-        raise ConfigError(source, "(file)", f"cannot read: {err.strerror or err}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise ConfigError(source, "(file)", f"invalid TOML: {err}") from None
-    return parse_campaign(data, source, Path(path).parent)
+    return parse_campaign(read_toml(path), str(path), Path(path).parent)
 
 
 def parse_campaign(data: dict, source: str, directory: Path) -> Campaign:
@@ -329,21 +335,9 @@ def write_scripts(planned: list[PlannedTest], directory: Path) -> list[Path]:
 
 
 @dataclass
-class CampaignRun:
+class CampaignRun(RecordCounts):
     lines: list[LineRun]  # one per point, fitted
     records: list[TestRecord]  # one per distinct test
-
-    @property
-    def n_run(self) -> int:
-        return sum(not r.reused for r in self.records)
-
-    @property
-    def n_reused(self) -> int:
-        return sum(r.reused for r in self.records)
-
-    @property
-    def n_failed(self) -> int:
-        return sum(not r.ok for r in self.records)
 
 
 def run_campaign(

@@ -443,14 +443,18 @@ def parse_config(data: dict, source: str) -> Config:
     return config
 
 
-def load_config(path: str | os.PathLike) -> Config:
-    """Read and validate a TOML config; file-level problems are reported on key "(file)"."""
+def read_toml(path: str | os.PathLike) -> dict:
+    """Parse a TOML file; file-level problems are reported on key "(file)"."""
     source = str(path)
     try:
         with open(path, "rb") as file:
-            data = tomllib.load(file)
+            return tomllib.load(file)
     except OSError as err:
         raise ConfigError(source, "(file)", f"cannot read: {err.strerror or err}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise ConfigError(source, "(file)", f"invalid TOML: {err}") from None
-    return parse_config(data, source)
+
+
+def load_config(path: str | os.PathLike) -> Config:
+    """Read and validate a TOML config."""
+    return parse_config(read_toml(path), str(path))

@@ -18,7 +18,7 @@ from yadecal.executors import Executor
 from yadecal.fitting import STRENGTHS, FitError, LineFit, fit_table
 from yadecal.plots import plot_curves, plot_failure_line
 from yadecal.progress import Progress
-from yadecal.runner import ShearTest, TestRecord, run_test
+from yadecal.runner import RecordCounts, ShearTest, TestRecord, run_test
 from yadecal.store import RunStore, write_json_atomic
 
 TEST_COLUMNS = [
@@ -39,24 +39,12 @@ def design(config: Config, shared_sample: bool = True) -> list[ShearTest]:
 
 
 @dataclass
-class LineRun:
+class LineRun(RecordCounts):
     """The tests of one failure line and its fits ("peak", "residual"; absent if unfit)."""
 
     records: list[TestRecord]
     fits: dict[str, LineFit]
     fit_errors: dict[str, str]
-
-    @property
-    def n_run(self) -> int:
-        return sum(not r.reused for r in self.records)
-
-    @property
-    def n_reused(self) -> int:
-        return sum(r.reused for r in self.records)
-
-    @property
-    def n_failed(self) -> int:
-        return sum(not r.ok for r in self.records)
 
     def table(self) -> pd.DataFrame:
         rows = []

@@ -68,6 +68,24 @@ class TestRecord:
         return self.result["status"] == "ok"
 
 
+class RecordCounts:
+    """Counts over `self.records`: tests run now, reused from the store, failed."""
+
+    records: list[TestRecord]
+
+    @property
+    def n_run(self) -> int:
+        return sum(not r.reused for r in self.records)
+
+    @property
+    def n_reused(self) -> int:
+        return sum(r.reused for r in self.records)
+
+    @property
+    def n_failed(self) -> int:
+        return sum(not r.ok for r in self.records)
+
+
 def sample_script(test: ShearTest) -> str:
     """Preparation does not depend on the normal stress or on cohesion (bonds come later),
     nor on the test's friction when shear.preparation_friction_deg fixes it."""

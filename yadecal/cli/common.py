@@ -38,6 +38,20 @@ def jobs_option(function):
     )(function)
 
 
+def normal_stress_option(required: bool, help: str):
+    return click.option(
+        "--normal-stress", type=click.FloatRange(min=0, min_open=True), required=required,
+        default=None, help=help,
+    )
+
+
+def seed_option(function):
+    return click.option(
+        "--seed", type=click.IntRange(min=0), default=None,
+        help="Packing seed of the single test [default: shear.seed].",
+    )(function)
+
+
 def read_config(path: Path) -> Config:
     try:
         return load_config(path)

@@ -12,9 +12,11 @@ from yadecal.cli.common import (
     check_engine,
     config_argument,
     jobs_option,
+    normal_stress_option,
     out_option,
     output_directory,
     read_config,
+    seed_option,
 )
 from yadecal.config import Config
 from yadecal.executors import LocalExecutor
@@ -27,10 +29,8 @@ from yadecal.store import RunStore
 
 @click.command()
 @config_argument
-@click.option("--normal-stress", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Run one test at this normal stress (Pa) instead of the whole line.")
-@click.option("--seed", type=click.IntRange(min=0), default=None,
-              help="Packing seed of the single test [default: shear.seed].")
+@normal_stress_option(False, "Run one test at this normal stress (Pa) instead of the whole line.")
+@seed_option
 @out_option("yadecal-shear")
 @jobs_option
 @click.option("--own-samples", is_flag=True,
