@@ -1,4 +1,10 @@
-"""A real calibration on the tiny scene: simulate a known parameter set, then find it back."""
+"""A real calibration on the tiny scene: simulate a known parameter set, then find it back.
+
+The scene is the quickstart's (440 spheres, 3 normal stresses, 1 repeat). Its failure
+line responds to cohesion strongly and smoothly enough (c by about 35 Pa per kPa of bond
+cohesion) to calibrate against the line's noise; its response to friction is inside that
+noise (see the README), so the test calibrates cohesion with friction fixed.
+"""
 
 from __future__ import annotations
 
@@ -17,11 +23,14 @@ from yadecal.store import RunStore
 
 pytestmark = pytest.mark.yade
 
-TRUTH = {"friction_deg": 30.0, "cohesion": 1e5}
+TRUTH = {"cohesion": 1.5e5}
 
 
 def test_calibration_reaches_a_simulated_target(tmp_path):
     data = tomllib.loads((ROOT / "campaigns" / "quickstart.toml").read_text())
+    data["material"]["friction_deg"] = 25.0
+    data["calibration"]["parameters"] = {"cohesion": {"start": 3e5, "min": 0.0, "max": 1e6}}
+    data["target"] |= {"phi_tol_deg": 5.0, "c_tol_pa": 1500.0}
     config = parse_config(data, "quickstart.toml")
     truth = YadeEvaluator(config, RunStore(tmp_path / "truth"), LocalExecutor(2))([TRUTH])[0]
     assert truth.line.n_failed == 0
@@ -38,8 +47,9 @@ def test_calibration_reaches_a_simulated_target(tmp_path):
     assert abs(report["phi_deg"] - truth.phi_deg) <= data["target"]["phi_tol_deg"]
     assert abs(report["c_pa"] - truth.c_pa) <= data["target"]["c_tol_pa"]
     assert report["n_simulations"] <= data["calibration"]["max_simulations"]
+    assert report["parameters"]["cohesion"] != 3e5
     final = json.loads((out / "final" / "failure_line.json").read_text())["peak"]
     assert final["phi_deg"] == pytest.approx(report["phi_deg"])
     for name in ("convergence.png", "iterations.csv", "final/failure_line.png"):
         assert (out / name).stat().st_size > 100
-    assert "converged" in done.stdout
+    assert "CONVERGED" in done.stdout

@@ -25,15 +25,15 @@ def yadecal(*args: str, **kwargs) -> subprocess.CompletedProcess:
     )
 
 
-def yade_processes() -> int:
-    """YADE runs on this machine: processes whose command line is a run-store script."""
+def yade_processes(directory: Path) -> int:
+    """YADE runs of this test: processes whose working directory lies under `directory`."""
     count = 0
     for entry in Path("/proc").iterdir():
         try:
-            cmdline = (entry / "cmdline").read_bytes()
-        except (OSError, ValueError):
+            cwd = Path(entry / "cwd").resolve(strict=True)
+        except (OSError, RuntimeError):
             continue
-        if b"shear.py" in cmdline and b"pytest" not in cmdline:
+        if cwd.is_relative_to(directory.resolve()):
             count += 1
     return count
 
@@ -90,7 +90,7 @@ def test_killed_run_resumes_to_the_same_failure_line(line, tmp_path):
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
     time.sleep(1)
-    assert yade_processes() == 0, "YADE outlived the killed yadecal"
+    assert yade_processes(out) == 0, "YADE outlived the killed yadecal"
     finished = {p.parent.name for p in out.glob("runs/tests/*/result.json")}
     assert 1 <= len(finished) < 3
     resumed = yadecal("shear", str(TINY), "--out", str(out), "--jobs", "2")

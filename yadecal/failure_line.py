@@ -65,12 +65,17 @@ class LineRun(RecordCounts):
         }
 
 
+# Two tests at two normal stresses still define a line (without confidence intervals):
+# a calibration then goes on past one failed test of a three-stress line instead of stopping.
+MIN_TESTS = 2
+
+
 def fit_records(records: list[TestRecord]) -> LineRun:
     table = LineRun(records, {}, {}).table()
     fits, errors = {}, {}
     for strength in STRENGTHS:
         try:
-            fits[strength] = fit_table(table, strength)
+            fits[strength] = fit_table(table, strength, min_tests=MIN_TESTS)
         except FitError as err:
             errors[strength] = str(err)
     return LineRun(records, fits, errors)
