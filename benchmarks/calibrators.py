@@ -1,0 +1,455 @@
+"""Calibration cost: yadecal's calibrator against black-box optimisers on the same problem.
+
+Issue 7 item 1. Every method gets the same problem (campaigns/quickstart.toml: its target
+comes from a simulated failure line, so it is reachable), the same start points (at least
+3; the first is the config's start), the same seeds (YadeEvaluator runs every point with the
+config's common seeds), the same budget (calibration.max_simulations shear tests) and the
+same success test (an evaluated failure line with |phi - phi_t| <= phi_tol and
+|c - c_t| <= c_tol). Each method and start point gets its OWN fresh run store, so nothing is
+reused between methods or starts.
+
+- yadecal: `yadecal.calibrate.calibrate` with a YadeEvaluator (sensitivity batch, then
+  trust-region Gauss-Newton/Broyden steps); stops on its own criteria.
+- Nelder-Mead: `scipy.optimize.minimize(method="Nelder-Mead")` with bounds [0, 1], in the
+  same scaled parameters u = (p - min) / (max - min), on the objective
+  max(|phi - phi_t| / phi_tol, |c - c_t| / c_tol) (a point without a fit scores 1000).
+  Initial simplex: the start plus one step of yadecal's sensitivity perturbation (0.15 of
+  each range, inward at a bound) per parameter, the same first moves yadecal makes.
+- CMA-ES (`cma` package): same objective, bounds [0, 1], sigma0 = 0.2, its default
+  population evaluated as one parallel batch per generation.
+- GrainLearning (`grainlearning` package, iterative Bayesian filter), where importable:
+  observations (phi_t, c_t) with weights from the tolerances, its populations evaluated as
+  parallel batches. It does not take a start point (its first iteration is a Halton sample
+  of the bounds); its runs differ in the seed of its Gaussian-mixture resampling.
+
+The black-box methods stop as soon as an evaluated point is within tolerance (a private
+exception raised from the objective), or when the budget cannot pay for the next
+evaluation (a population method evaluates the affordable part of its last population).
+
+    python benchmarks/calibrators.py [--quick] [--starts 3] [--methods yadecal,nelder-mead,cma]
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import benchlib
+import numpy as np
+from benchlib import Timer, log
+
+from yadecal.calibrate import PERTURBATION, CalibrationError, Parameter, Status, calibrate
+from yadecal.calibration_run import YadeEvaluator, problem_of
+from yadecal.executors import LocalExecutor
+from yadecal.journal import Journal
+from yadecal.store import RunStore
+
+NAME = "calibrators"
+METHODS = ("yadecal", "nelder-mead", "cma", "grainlearning")
+PENALTY = 1000.0  # objective of a point whose failure line could not be fitted
+# Start points 2.. in scaled parameters (the first start is the config's own start).
+EXTRA_STARTS_2D = ((0.875, 0.7), (0.125, 0.05), (0.75, 0.0), (0.5, 0.9), (0.2, 0.6))
+
+
+class _Stop(Exception):  # noqa: N818 - control flow, not an error
+    """Raised from inside an objective to end a black-box optimiser."""
+
+
+class _Reached(_Stop):
+    pass
+
+
+class _Budget(_Stop):
+    pass
+
+
+class Counter:
+    """Wraps a YadeEvaluator: counts tests, YADE runs and evaluations, keeps a trace."""
+
+    def __init__(self, evaluator: YadeEvaluator, store: RunStore, problem):
+        self.evaluator, self.store, self.problem = evaluator, store, problem
+        self.target = problem.target
+        self.tests = 0
+        self.tests_run = 0
+        self.evaluations = 0
+        self.trace: list[dict] = []
+        self.start = time.monotonic()
+
+    def __call__(self, points: list[dict[str, float]]):
+        results = self.evaluator(points)
+        for point, result in zip(points, results, strict=True):
+            self.tests += result.n_tests
+            self.tests_run += result.line.n_run
+            self.evaluations += 1
+            self.trace.append({
+                "evaluation": self.evaluations,
+                "point": dict(point),
+                "phi_deg": result.phi_deg,
+                "c_pa": result.c_pa,
+                "score": self.score(result.phi_deg, result.c_pa),
+                "tests_so_far": self.tests,
+                "elapsed_s": time.monotonic() - self.start,
+            })
+        return results
+
+    def score(self, phi: float, c: float) -> float:
+        if not (math.isfinite(phi) and math.isfinite(c)):
+            return PENALTY
+        t = self.target
+        return max(abs(phi - t.phi_deg) / t.phi_tol_deg, abs(c - t.c_pa) / t.c_tol_pa)
+
+    @property
+    def samples(self) -> int:
+        return len(list((self.store.root / "samples").glob("*/result.json")))
+
+    def first_success(self) -> dict | None:
+        return next((e for e in self.trace if e["score"] <= 1.0), None)
+
+    def best(self) -> dict | None:
+        return min(self.trace, key=lambda e: e["score"]) if self.trace else None
+
+
+class Scaled:
+    """u in [0, 1]^n <-> physical points, for the black-box optimisers."""
+
+    def __init__(self, parameters):
+        self.names = [p.name for p in parameters]
+        self.lower = np.array([p.min for p in parameters], dtype=float)
+        self.span = np.array([p.max - p.min for p in parameters], dtype=float)
+
+    def point(self, u) -> dict[str, float]:
+        u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
+        return {n: float(v) for n, v in zip(self.names, self.lower + u * self.span, strict=True)}
+
+    def u(self, point: dict[str, float]) -> np.ndarray:
+        return (np.array([point[n] for n in self.names]) - self.lower) / self.span
+
+
+def batch_objective(counter: Counter, scaled: Scaled, budget: int):
+    """f(list of u) -> list of scores; raises _Reached / _Budget to stop the optimiser."""
+    per_line = counter.problem.tests_per_line
+
+    def evaluate(us) -> list[float]:
+        affordable = (budget - counter.tests) // per_line
+        if affordable <= 0:
+            raise _Budget(f"budget: {counter.tests} of {budget} tests spent")
+        chosen = list(us)[:affordable]
+        results = counter([scaled.point(u) for u in chosen])
+        scores = [counter.score(r.phi_deg, r.c_pa) for r in results]
+        if min(scores) <= 1.0:
+            raise _Reached("an evaluated point is within tolerance")
+        if len(chosen) < len(us):
+            raise _Budget(f"budget: {counter.tests} of {budget} tests spent "
+                          f"({len(chosen)} of a population of {len(us)} evaluated)")
+        return scores
+
+    return evaluate
+
+
+# -- methods -------------------------------------------------------------------------------
+
+
+def run_yadecal(problem, counter: Counter, start: dict, budget: int, directory: Path, tag: str):
+    parameters = tuple(Parameter(p.name, start[p.name], p.min, p.max) for p in problem.parameters)
+    problem = replace(problem, parameters=parameters, max_simulations=budget)
+    try:
+        outcome = calibrate(problem, counter, Journal(directory / "journal.jsonl"),
+                            lambda message: log(f"{tag} {message}"))
+    except CalibrationError as error:
+        return False, f"error: {error}", {}
+    extra = {"yadecal_status": outcome.status.name, "yadecal_n_simulations": outcome.n_simulations,
+             "final_parameters": outcome.parameters}
+    return outcome.status is Status.CONVERGED, f"{outcome.status.name}: {outcome.message}", extra
+
+
+def run_nelder_mead(problem, counter: Counter, start: dict, budget: int, args):
+    from scipy.optimize import minimize
+
+    scaled = Scaled(problem.parameters)
+    evaluate = batch_objective(counter, scaled, budget)
+    u0 = scaled.u(start)
+    simplex = [u0]
+    for i in range(len(u0)):
+        vertex = u0.copy()
+        vertex[i] += -args.nm_step if u0[i] + args.nm_step > 1.0 else args.nm_step
+        simplex.append(vertex)
+    try:
+        result = minimize(lambda u: evaluate([u])[0], u0, method="Nelder-Mead",
+                          bounds=[(0.0, 1.0)] * len(u0),
+                          options={"initial_simplex": np.array(simplex), "maxfev": 10**6})
+    except _Reached as stop:
+        return True, str(stop), {}
+    except _Budget as stop:
+        return False, str(stop), {}
+    return False, f"optimizer stopped: {result.message}", {}
+
+
+def run_cma(problem, counter: Counter, start: dict, budget: int, args):
+    import cma
+
+    scaled = Scaled(problem.parameters)
+    evaluate = batch_objective(counter, scaled, budget)
+    n = len(scaled.names)
+    options = {"bounds": [[0.0] * n, [1.0] * n], "seed": args.cma_seed, "verbose": -9,
+               "verb_disp": 0, "verb_log": 0}
+    if args.cma_popsize:
+        options["popsize"] = args.cma_popsize
+    es = cma.CMAEvolutionStrategy(list(scaled.u(start)), args.cma_sigma0, options)
+    try:
+        while not es.stop():
+            population = es.ask()
+            es.tell(population, evaluate(population))
+    except _Reached as stop:
+        return True, str(stop), {"popsize": es.popsize}
+    except _Budget as stop:
+        return False, str(stop), {"popsize": es.popsize}
+    return False, f"optimizer stopped: {dict(es.stop())}", {"popsize": es.popsize}
+
+
+def grainlearning_available() -> str | None:
+    """None when GrainLearning can run here, else the reason it is skipped."""
+    try:
+        import grainlearning  # noqa: F401
+        import sklearn  # noqa: F401
+    except ImportError as error:
+        return (
+            f"skipped: grainlearning is not importable in {sys.executable} ({error}). "
+            f"`pip install grainlearning` (2.0.5) pins numpy<2.0 and would downgrade this "
+            f"environment's numpy {np.__version__}; benchmarks/README.md shows how to run "
+            "it from a separate venv"
+        )
+    return None
+
+
+def run_grainlearning(problem, counter: Counter, budget: int, seed: int, args):
+    from grainlearning import BayesianCalibration
+    from grainlearning.dynamic_systems import DynamicSystem
+
+    scaled = Scaled(problem.parameters)
+    evaluate = batch_objective(counter, scaled, budget)
+    t = problem.target
+
+    def callback(calibration) -> None:
+        params = np.asarray(calibration.system.param_data, dtype=float)
+        before = len(counter.trace)
+        evaluate([scaled.u(dict(zip(scaled.names, row, strict=True))) for row in params])
+        sim = []
+        for entry in counter.trace[before:]:
+            phi, c = entry["phi_deg"], entry["c_pa"]
+            if not (math.isfinite(phi) and math.isfinite(c)):
+                phi, c = PENALTY * t.phi_deg, PENALTY * max(t.c_pa, t.c_tol_pa)
+            sim.append([[phi], [c]])
+        calibration.system.set_sim_data(np.array(sim))
+
+    calibration = BayesianCalibration.from_dict({
+        "num_iter": 1000,
+        "callback": callback,
+        "system": {
+            "system_type": DynamicSystem,
+            "param_names": list(scaled.names),
+            "param_min": [float(v) for v in scaled.lower],
+            "param_max": [float(v) for v in scaled.lower + scaled.span],
+            "num_samples": args.gl_samples,
+            "obs_data": [[t.phi_deg], [t.c_pa]],
+            "ctrl_data": [0.0],
+            "obs_names": ["phi_deg", "c_pa"],
+            # GrainLearning's covariance is sigma * weight * obs^2: relative tolerances.
+            "inv_obs_weight": [(t.phi_tol_deg / t.phi_deg) ** 2,
+                               (t.c_tol_pa / max(t.c_pa, t.c_tol_pa)) ** 2],
+        },
+        "inference": {
+            "Bayes_filter": {"ess_target": 0.3},
+            "sampling": {"max_num_components": 2, "covariance_type": "full",
+                         "random_state": seed},
+        },
+        "save_fig": -1,
+    })
+    try:
+        with contextlib.redirect_stdout(sys.stderr):
+            calibration.run()
+    except _Reached as stop:
+        return True, str(stop), {}
+    except _Budget as stop:
+        return False, str(stop), {}
+    return False, "GrainLearning stopped on its own criteria", {}
+
+
+# -- driver --------------------------------------------------------------------------------
+
+
+def start_points(problem, count: int) -> list[dict[str, float]]:
+    config_start = {p.name: float(p.start) for p in problem.parameters}
+    scaled = Scaled(problem.parameters)
+    if len(scaled.names) == 2:
+        extra = [np.array(u) for u in EXTRA_STARTS_2D]
+    else:
+        rng = np.random.default_rng(7)
+        extra = [rng.uniform(0.05, 0.95, len(scaled.names)) for _ in range(count)]
+    return [config_start, *(scaled.point(u) for u in extra)][:count]
+
+
+def main() -> None:
+    p = benchlib.parser(__doc__.split("\n")[0])
+    p.add_argument("--config", type=Path, default=benchlib.QUICKSTART)
+    p.add_argument("--starts", type=int, default=None, help="start points [default: 3; --quick: 1]")
+    p.add_argument("--methods", default=None,
+                   help=f"comma-separated subset of {','.join(METHODS)} [default: all]")
+    p.add_argument("--jobs", type=int, default=2, help="concurrent YADE processes")
+    p.add_argument("--max-simulations", type=int, default=None,
+                   help="budget in shear tests [default: calibration.max_simulations; "
+                        "--quick: 12 for yadecal, one failure line for the others]")
+    p.add_argument("--nm-step", type=float, default=PERTURBATION,
+                   help="Nelder-Mead initial simplex step in scaled parameters")
+    p.add_argument("--cma-sigma0", type=float, default=0.2)
+    p.add_argument("--cma-popsize", type=int, default=None, help="[default: cma's, 6 for 2-D]")
+    p.add_argument("--cma-seed", type=int, default=1)
+    p.add_argument("--gl-samples", type=int, default=7,
+                   help="GrainLearning samples per iteration")
+    args = p.parse_args()
+    methods = [m.strip() for m in (args.methods or ",".join(METHODS)).split(",") if m.strip()]
+    if unknown := sorted(set(methods) - set(METHODS)):
+        p.error(f"unknown methods {unknown}; choose from {', '.join(METHODS)}")
+    n_starts = args.starts or (1 if args.quick else 3)
+
+    config = benchlib.load(args.config)
+    problem = problem_of(config)
+    info = benchlib.machine(config.yade.executable)
+    report = benchlib.Report(NAME, "Calibration cost: yadecal against black-box optimisers",
+                             args, info)
+    if not args.quick and n_starts < 3:
+        report.note(f"only {n_starts} start point(s); the benchmark asks for at least 3")
+    full_budget = args.max_simulations or (12 if args.quick else problem.max_simulations)
+    if args.quick:  # one failure line: proves the black-box loop
+        black_box_budget = args.max_simulations or problem.tests_per_line
+    else:
+        black_box_budget = full_budget
+    budgets = {m: full_budget if m == "yadecal" else black_box_budget for m in methods}
+    starts = start_points(problem, n_starts)
+    t = problem.target
+    log(f"target phi {t.phi_deg} +/- {t.phi_tol_deg} deg, c {t.c_pa} +/- {t.c_tol_pa} Pa; "
+        f"{problem.tests_per_line} tests per failure line; budgets {budgets}")
+
+    runs: list[dict] = []
+    skipped: dict[str, str] = {}
+    with benchlib.workdir(args, NAME) as work:
+        for method in methods:
+            if method == "grainlearning" and (reason := grainlearning_available()):
+                skipped[method] = reason
+                report.note(f"GrainLearning {reason}")
+                continue
+            for index, start in enumerate(starts):
+                directory = work / method / f"start{index}"
+                directory.mkdir(parents=True)
+                store = RunStore(directory / "runs")
+                counter = Counter(YadeEvaluator(config, store, LocalExecutor(args.jobs)),
+                                  store, problem)
+                tag = f"[{method} start {index}]"
+                log(f"{tag} from {start}, budget {budgets[method]} tests")
+                with Timer() as timer:
+                    if method == "yadecal":
+                        ok, reason, extra = run_yadecal(
+                            problem, counter, start, budgets[method], directory, tag)
+                    elif method == "nelder-mead":
+                        ok, reason, extra = run_nelder_mead(
+                            problem, counter, start, budgets[method], args)
+                    elif method == "cma":
+                        ok, reason, extra = run_cma(problem, counter, start, budgets[method], args)
+                    else:
+                        ok, reason, extra = run_grainlearning(
+                            problem, counter, budgets[method], index + 1, args)
+                run = _run_row(method, index, start, ok, reason, extra, counter, timer.seconds,
+                               budgets[method])
+                runs.append(run)
+                log(f"{tag} {'SUCCESS' if ok else 'failure'} after {run['tests']} tests, "
+                    f"{run['wall_s']:.0f} s: {reason}")
+
+    summary = _summary(runs, methods, skipped)
+    report.add("Per method", benchlib.table(summary, [
+        "method", "runs", "successes", "tests_median", "tests_min", "tests_max",
+        "tests_median_successful", "wall_s_median", "wall_s_min", "wall_s_max",
+        "yade_processes_median", "budget", "status",
+    ]))
+    report.add("Per start point", benchlib.table(runs, [
+        "method", "start", "start_point", "success", "tests", "tests_to_first_in_tolerance",
+        "evaluations", "yade_processes", "wall_s", "best_score", "best_phi_deg", "best_c_pa",
+        "stop",
+    ]))
+    report.add("Start points", benchlib.table(
+        [{"start": i, **s} for i, s in enumerate(starts)]))
+    report.save({
+        "config": str(args.config),
+        "target": {"phi_deg": t.phi_deg, "c_pa": t.c_pa, "phi_tol_deg": t.phi_tol_deg,
+                   "c_tol_pa": t.c_tol_pa},
+        "tests_per_line": problem.tests_per_line,
+        "budgets": budgets,
+        "starts": starts,
+        "settings": {"nm_step": args.nm_step, "cma_sigma0": args.cma_sigma0,
+                     "cma_popsize": args.cma_popsize, "cma_seed": args.cma_seed,
+                     "gl_samples": args.gl_samples, "jobs": args.jobs, "penalty": PENALTY},
+        "skipped": skipped,
+        "summary": summary,
+        "runs": runs,
+    })
+
+
+def _run_row(method, index, start, ok, reason, extra, counter: Counter, wall, budget) -> dict:
+    best, first = counter.best(), counter.first_success()
+    return {
+        "method": method,
+        "start": index,
+        "start_point": ", ".join(f"{k}={benchlib.fmt(v)}" for k, v in start.items()),
+        "start_parameters": start,
+        "success": ok,
+        "stop": reason,
+        "budget": budget,
+        "tests": counter.tests,
+        "tests_run": counter.tests_run,
+        "sample_preparations": counter.samples,
+        "yade_processes": counter.tests_run + counter.samples,
+        "evaluations": counter.evaluations,
+        "tests_to_first_in_tolerance": first["tests_so_far"] if first else None,
+        "wall_s": wall,
+        "best_score": best["score"] if best else None,
+        "best_phi_deg": best["phi_deg"] if best else None,
+        "best_c_pa": best["c_pa"] if best else None,
+        "best_point": best["point"] if best else None,
+        **extra,
+        "trace": counter.trace,
+    }
+
+
+def _summary(runs: list[dict], methods: list[str], skipped: dict[str, str]) -> list[dict]:
+    rows = []
+    for method in methods:
+        if method in skipped:
+            rows.append({"method": method, "runs": 0, "status": "skipped (see the note)",
+                         "reason": skipped[method]})
+            continue
+        mine = [r for r in runs if r["method"] == method]
+        tests = [r["tests"] for r in mine]
+        walls = [r["wall_s"] for r in mine]
+        good = [r["tests"] for r in mine if r["success"]]
+        rows.append({
+            "method": method,
+            "runs": len(mine),
+            "successes": sum(r["success"] for r in mine),
+            "tests_median": benchlib.median(tests),
+            "tests_min": benchlib.spread(tests)[0],
+            "tests_max": benchlib.spread(tests)[1],
+            "tests_median_successful": benchlib.median(good),
+            "wall_s_median": benchlib.median(walls),
+            "wall_s_min": benchlib.spread(walls)[0],
+            "wall_s_max": benchlib.spread(walls)[1],
+            "yade_processes_median": benchlib.median([r["yade_processes"] for r in mine]),
+            "budget": mine[0]["budget"] if mine else None,
+            "status": "ran",
+        })
+    return rows
+
+
+if __name__ == "__main__":
+    main()
