@@ -51,3 +51,16 @@ def _toml_value(value) -> str:
     if isinstance(value, list | tuple):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     return repr(value)
+
+
+def processes_under(directory: Path) -> list[int]:
+    """PIDs whose working directory lies under `directory` (YADE runs in its run dir)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            cwd = Path(entry / "cwd").resolve(strict=True)
+        except (OSError, RuntimeError):
+            continue
+        if cwd.is_relative_to(directory.resolve()):
+            found.append(int(entry.name))
+    return found

@@ -8,13 +8,12 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from tests.conftest import TINY
+from tests.conftest import TINY, processes_under
 
 pytestmark = pytest.mark.yade
 
@@ -23,19 +22,6 @@ def yadecal(*args: str, **kwargs) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-m", "yadecal", *args], capture_output=True, text=True, **kwargs
     )
-
-
-def yade_processes(directory: Path) -> int:
-    """YADE runs of this test: processes whose working directory lies under `directory`."""
-    count = 0
-    for entry in Path("/proc").iterdir():
-        try:
-            cwd = Path(entry / "cwd").resolve(strict=True)
-        except (OSError, RuntimeError):
-            continue
-        if cwd.is_relative_to(directory.resolve()):
-            count += 1
-    return count
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +76,7 @@ def test_killed_run_resumes_to_the_same_failure_line(line, tmp_path):
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
     time.sleep(1)
-    assert yade_processes(out) == 0, "YADE outlived the killed yadecal"
+    assert processes_under(out) == [], "YADE outlived the killed yadecal"
     finished = {p.parent.name for p in out.glob("runs/tests/*/result.json")}
     assert 1 <= len(finished) < 3
     resumed = yadecal("shear", str(TINY), "--out", str(out), "--jobs", "2")

@@ -4,11 +4,10 @@ nothing left running."""
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import pytest
 
-from tests.conftest import tiny_config
+from tests.conftest import processes_under, tiny_config
 from yadecal import runner
 from yadecal.runner import ShearTest, run_test
 from yadecal.store import RunStore
@@ -16,19 +15,6 @@ from yadecal.store import RunStore
 pytestmark = pytest.mark.yade
 
 BOTTOM_WALL = "box(-OVERHANG, LENGTH + OVERHANG, -WALL, WIDTH + WALL, -WALL, 0.0),"
-
-
-def processes_under(directory: Path) -> list[int]:
-    """PIDs whose working directory lies under `directory` (YADE runs in its run dir)."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        try:
-            cwd = Path(entry / "cwd").resolve(strict=True)
-        except (OSError, RuntimeError):
-            continue
-        if cwd.is_relative_to(directory.resolve()):
-            found.append(int(entry.name))
-    return found
 
 
 def own_sample_test(**sections) -> ShearTest:
