@@ -248,6 +248,22 @@ def _assess(test: ShearTest, run: checks.FinishedRun) -> dict:
     return result
 
 
+QUASI_STATIC_BOUND = 1e-3  # largest inertial number of a quasi-static test
+
+
+def quasi_static_warning(config: Config, results: list[dict]) -> str | None:
+    """A sentence for the user when a test sheared too fast to count as quasi-static."""
+    numbers = [r["inertial_number"] for r in results if r.get("status") == "ok"]
+    if not numbers or max(numbers) <= QUASI_STATIC_BOUND:
+        return None
+    largest = max(numbers)
+    velocity = config.shear.velocity * QUASI_STATIC_BOUND / largest
+    return (
+        f"warning: inertial number up to {largest:.2g} (> {QUASI_STATIC_BOUND:g}): the test is "
+        f"not quasi-static; shear.velocity = {velocity:.3g} m/s or less would be"
+    )
+
+
 def inertial_number(config: Config, scene: dict, normal_stress: float) -> float:
     """I = shear rate * mean diameter * sqrt(density / sigma), the rate over the sample height."""
     rate = config.shear.velocity / scene["sample_height_m"]

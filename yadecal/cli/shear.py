@@ -23,7 +23,7 @@ from yadecal.executors import LocalExecutor
 from yadecal.failure_line import run_failure_line, write_outputs
 from yadecal.plots import plot_shear_curve
 from yadecal.progress import Progress
-from yadecal.runner import ShearTest, TestRecord, run_test
+from yadecal.runner import ShearTest, TestRecord, quasi_static_warning, run_test
 from yadecal.store import RunStore
 
 
@@ -82,6 +82,7 @@ def _single(test: ShearTest, store: RunStore, out: Path) -> None:
         f"I = {result['inertial_number']:.1e}, {result['n_escaped']} escaped"
         + (" [reused]" if record.reused else "")
     )
+    _warn_if_fast(test.config, [result])
     click.echo(f"results in {out}")
 
 
@@ -102,6 +103,13 @@ def _line(config: Config, store: RunStore, out: Path, jobs, own_samples: bool) -
         )
     for strength, message in line.fit_errors.items():
         click.echo(f"{strength:>8}: no fit: {message}", err=True)
+    _warn_if_fast(config, [record.result for record in line.records])
     click.echo(f"results in {out}")
     if not line.fits:
         raise click.ClickException("no failure line could be fitted")
+
+
+def _warn_if_fast(config: Config, results: list[dict]) -> None:
+    warning = quasi_static_warning(config, results)
+    if warning:
+        click.echo(warning, err=True)
