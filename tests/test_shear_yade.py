@@ -19,12 +19,13 @@ SIGMA = 20e3
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
-    """Four tests in one parallel batch; "again" repeats "base" in a store of its own."""
+    """Five tests in one parallel batch; "again" repeats "base" in a store of its own."""
     base = tiny_config()
     cases = {
         "base": (base, "a"),
         "again": (base, "b"),
         "smooth": (tiny_config(material={"friction_deg": 10.0}), "a"),
+        "slippery": (tiny_config(material={"friction_deg": 3.0}), "a"),
         "bonded": (tiny_config(material={"normal_cohesion": 5e5, "shear_cohesion": 5e5}), "a"),
     }
     root = tmp_path_factory.mktemp("shear")
@@ -36,7 +37,7 @@ def results(tmp_path_factory):
     return {name: record for (name, _, _), record in zip(items, records, strict=True)}
 
 
-@pytest.mark.parametrize("name", ["base", "again", "smooth", "bonded"])
+@pytest.mark.parametrize("name", ["base", "again", "smooth", "slippery", "bonded"])
 def test_servo_holds_normal_stress_and_nothing_escapes(results, name):
     result = results[name].result
     assert result["status"] == "ok", result
@@ -54,9 +55,11 @@ def test_same_config_and_seed_give_the_same_peak(results):
 
 
 def test_higher_friction_gives_higher_peak(results):
-    """25 against 10 deg: spheres without rolling resistance saturate above about 30 deg."""
+    """25 against 3 deg: one 440-sphere sample's peak scatters by about 10% (measured over
+    4 seeds), so 25 against 10 deg (about 20% apart) can change order by chance; spheres
+    without rolling resistance saturate above about 30 deg."""
     assert (results["base"].result["peak_shear_stress_pa"]
-            > results["smooth"].result["peak_shear_stress_pa"] * 1.1)
+            > results["slippery"].result["peak_shear_stress_pa"] * 1.2)
 
 
 def test_cohesion_gives_higher_peak(results):

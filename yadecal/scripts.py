@@ -35,6 +35,7 @@ class Protocol:
     consolidate_max_speed: float = 0.05
     shear_max_speed: float = 0.02
     check_every: int = 200
+    servo_tune_every: int = 10
     explosion_factor: float = 10.0
 
     @classmethod
