@@ -137,7 +137,7 @@ def test_converges_from_several_starts_within_bounds(method, nonlinear, start):
 
 
 def test_linear_two_parameter_model_needs_few_evaluations():
-    # Gauss-Newton is exact on a linear model: start + 2 sensitivity points in one batch, then one
+    # Gauss-Newton is exact on a linear model: start, 2 sensitivity points in one batch, then one
     # step lands on the target (the target lies inside the 0.5 trust box).  Staged needs one step
     # for phi (friction) and one for c (cohesion; friction is then fixed, so c is linear in it).
     names = ("friction_deg", "cohesion")
@@ -148,15 +148,18 @@ def test_linear_two_parameter_model_needs_few_evaluations():
         outcome = calibrate(problem, double)
         assert_converged(outcome, problem)
         assert len(double.points) == len(outcome.iterations) <= bound
-        assert len(double.batches[0]) == 3  # base + one point per parameter, one batch
+        assert len(double.batches[0]) == 1  # the base alone: it decides the perturbation signs
+        assert len(double.batches[1]) == 2  # one point per parameter, one batch
 
 
 def test_underdetermined_stage_takes_the_smallest_scaled_change():
     # stage phi: friction_deg and rolling_eta for one value; the step is along the scaled gradient
     outcome = calibrate(make_problem(STARTS[0]), AnalyticShearDouble())
-    start, step = outcome.iterations[0]["scaled"], outcome.iterations[4]["scaled"]
+    # the step leaves from the best of the start and its perturbed points
+    origin = min(outcome.iterations[:4], key=lambda row: row["error"])["scaled"]
+    step = outcome.iterations[4]["scaled"]
     assert outcome.iterations[4]["kind"] == "step"
-    moved = {name: step[name] - start[name] for name in start}
+    moved = {name: step[name] - origin[name] for name in origin}
     ratio = moved["rolling_eta"] / moved["friction_deg"]
     assert ratio == pytest.approx(3.0 * 1.0 / (0.8 * 40.0))
 

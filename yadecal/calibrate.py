@@ -210,11 +210,13 @@ def sensitivity(
     names: Sequence[str] | None = None,
     base_measurement: Measurement | None = None,
     log: Callable[[str], None] = _quiet,
+    directions: dict[str, int] | None = None,
 ) -> Sensitivity:
     """Perturb each named parameter by PERTURBATION of its range, all points in one parallel batch.
 
-    The step points into the interior at a bound.  The base point is evaluated in the same batch
-    unless its measurement is passed.  A parameter whose effect on every macro value it should move
+    A step goes up, or the way `directions` gives (+1 or -1), and into the interior when that
+    would leave the range.  The base point is evaluated in the same batch unless its measurement
+    is passed.  A parameter whose effect on every macro value it should move
     stays within NOISE_SIGMAS combined standard errors is logged and marked not measurable.
     """
     by_name = {p.name: p for p in problem.parameters}
@@ -223,8 +225,10 @@ def sensitivity(
     for name in names:
         parameter = by_name[name]
         span = parameter.max - parameter.min
-        inward = (base[name] - parameter.min) / span + PERTURBATION > 1
-        step = -PERTURBATION * span if inward else PERTURBATION * span
+        sign = (directions or {}).get(name, 1)
+        if not parameter.min <= base[name] + sign * PERTURBATION * span <= parameter.max:
+            sign = -sign
+        step = sign * PERTURBATION * span
         points.append({**base, name: _clip(base[name] + step, parameter)})
     batch = [dict(base), *points] if base_measurement is None else points
     measured = [Measurement.of(result) for result in evaluate(batch)]
@@ -380,6 +384,28 @@ class _Run:
             if not study.measurable[j]:
                 self.excluded.add(i)
 
+    def _toward_target(self, m: Measurement) -> dict[str, int]:
+        """Perturb each parameter the way that should close its own macro's gap (cohesion
+        raises c, the other parameters are taken to raise phi), so a perturbed point
+        is also a trial move and may already land within tolerance."""
+        residual = self._residual(m)
+        return {
+            name: -1 if residual[C if name in COHESION_PARAMETERS else PHI] > 0 else 1
+            for name in self.names
+        }
+
+    def _take_best_of(self, study: Sensitivity) -> None:
+        """Continue from a perturbed point that beats the base: in tolerance first, then by
+        error.  The Jacobian is a difference between the two points, valid at either."""
+        def rank(m: Measurement) -> tuple[int, float]:
+            return len(self._off_target(m)), self._error(self.stage, m)
+
+        best = min(range(len(study.points)), key=lambda j: rank(study.measurements[j]))
+        if rank(study.measurements[best]) < rank(self.best):
+            self.best_point, self.best = dict(study.points[best]), study.measurements[best]
+            self.fresh.clear()  # measured from a neighbour: re-measure rather than stop on it
+            self.log(f"continuing from the perturbed point {self._show(self.best_point)}")
+
     # -- geometry ----------------------------------------------------------------------------
 
     def _scaled(self, point: dict[str, float]) -> np.ndarray:
@@ -409,12 +435,19 @@ class _Run:
         n = len(self.names)
         if not self._affordable(1 + n):
             return self._budget("start", 1 + n)
-        self.log(f"sensitivity study at the start point: {1 + n} evaluations in one batch")
-        study = sensitivity(self.problem, self._measure, self.best_point, log=self.log)
-        self.best = study.base_measurement
+        (self.best,) = self._measure([self.best_point])
+        if not np.all(np.isfinite(self.best.values)):
+            raise CalibrationError(f"no failure line could be fitted at {self.best_point}")
         self.stage = self._stage()
         self._record("start", self.stage, self.best_point, self.best)
-        self._adopt(study, "sensitivity", self.stage)
+        if self._off_target(self.best):
+            self.log(f"sensitivity study at the start point: {n} evaluations in one batch")
+            study = sensitivity(
+                self.problem, self._measure, self.best_point, base_measurement=self.best,
+                log=self.log, directions=self._toward_target(self.best),
+            )
+            self._adopt(study, "sensitivity", self.stage)
+            self._take_best_of(study)
         outcome = None
         while outcome is None:
             outcome = self._iterate()
@@ -461,7 +494,8 @@ class _Run:
         self.log(f"re-measuring the Jacobian of {self._list(active)} at the best point")
         names = [self.names[i] for i in active]
         study = sensitivity(
-            self.problem, self._measure, self.best_point, names, self.best, log=self.log
+            self.problem, self._measure, self.best_point, names, self.best, log=self.log,
+            directions=self._toward_target(self.best),
         )
         self._adopt(study, "remeasure", self.stage)
         self.remeasure = False
@@ -581,7 +615,10 @@ class _Run:
         whichever parameter has the largest number in its units.
         """
         se = dict.fromkeys(self.names, math.nan)
-        active = [i for i in range(len(self.names)) if i not in self.excluded]
+        active = [
+            i for i in range(len(self.names))
+            if i not in self.excluded and np.all(np.isfinite(self.jacobian[:, i]))
+        ]
         if self.best is None or not active:
             return se
         inverse = np.linalg.pinv(self.jacobian[:, active])
