@@ -1,6 +1,6 @@
 """A real calibration on the tiny scene: simulate a known parameter set, then find it back.
 
-The scene is the quickstart's (440 spheres, 3 normal stresses, 1 repeat). Its failure
+The scene is the quickstart's (440 spheres, 4 normal stresses, 1 repeat). Its failure
 line responds to cohesion strongly and smoothly enough (c by about 35 Pa per kPa of bond
 cohesion) to calibrate against the line's noise; its response to friction is inside that
 noise (see the README), so the test calibrates cohesion with friction fixed.
