@@ -127,7 +127,8 @@ def run_test(
 ) -> TestRecord:
     """Find the test in the store or run it; `on_start` fires only when YADE really runs."""
     engine = find_engine(test.config.yade.executable)
-    key = test_key(test, engine)
+    rendered = _keys(test, engine)
+    key = rendered[2]
     found = store.finished("tests", key)
     if found is not None:
         return TestRecord(found, store.directory("tests", key), reused=True)
@@ -140,20 +141,28 @@ def run_test(
         attempts: list[dict] = []
         attempt = test
         while True:
-            result = _attempt(attempt, store, engine, run_dir)
+            result = _attempt(attempt, store, engine, run_dir, rendered)
             attempts.append(_attempt_summary(attempt, result))
             change = checks.retry_change(result["status"])
             if result["status"] == "ok" or change is None or len(attempts) > checks.MAX_RETRIES:
                 break
             _archive(run_dir, len(attempts))
             attempt = attempt.retried(change)
+            rendered = _keys(attempt, engine)
         result |= {"attempts": attempts, "key": key, "yade_version": engine.version}
         write_json_atomic(run_dir / RESULT_FILE, result)
         return TestRecord(result, run_dir, reused=False)
 
 
-def _attempt(test: ShearTest, store: RunStore, engine: YadeEngine, run_dir: Path) -> dict:
-    sample_key, script, _ = _keys(test, engine)
+def _attempt(
+    test: ShearTest,
+    store: RunStore,
+    engine: YadeEngine,
+    run_dir: Path,
+    rendered: tuple[str | None, str, str],
+) -> dict:
+    """One YADE run of `test`, whose sample key and script `rendered` holds (from _keys)."""
+    sample_key, script, _ = rendered
     result = _base_result(test) | {"sample_key": sample_key}
     if sample_key is not None:
         failure = _ensure_sample(test, store, engine, sample_key)
