@@ -152,6 +152,32 @@ def test_linear_two_parameter_model_needs_few_evaluations():
         assert len(double.batches[1]) == 2  # one point per parameter, one batch
 
 
+def test_perturbations_point_toward_the_target_and_a_better_one_is_continued_from():
+    # start 2: phi (friction 45 deg) and c (cohesion 1800) are both above the target, so both
+    # perturbations go down; the friction one lands closer and the step leaves from it
+    names = ("friction_deg", "cohesion")
+    problem = make_problem(STARTS[1], names, method="joint")
+    double = AnalyticShearDouble()
+    outcome = calibrate(problem, double)
+    assert_converged(outcome, problem)
+    start, perturbed = double.batches[0][0], double.batches[1]
+    assert [p["friction_deg"] - start["friction_deg"] for p in perturbed][0] < 0
+    assert [p["cohesion"] - start["cohesion"] for p in perturbed][1] < 0
+    sensitivity_rows = [row for row in outcome.iterations if row["kind"] == "sensitivity"]
+    adopted = [row for row in sensitivity_rows if row["accepted"]]
+    assert len(adopted) == 1
+    assert adopted[0]["error"] == min(row["error"] for row in outcome.iterations[:3])
+
+
+def test_a_start_within_tolerance_costs_one_line():
+    truth = {"friction_deg": 32.0, "cohesion": 800.0}
+    problem = make_problem(truth, tuple(truth), truth=truth, method="joint")
+    double = AnalyticShearDouble()
+    outcome = calibrate(problem, double)
+    assert outcome.status is Status.CONVERGED
+    assert double.points == [truth]
+
+
 def test_underdetermined_stage_takes_the_smallest_scaled_change():
     # stage phi: friction_deg and rolling_eta for one value; the step is along the scaled gradient
     outcome = calibrate(make_problem(STARTS[0]), AnalyticShearDouble())

@@ -403,6 +403,7 @@ class _Run:
         best = min(range(len(study.points)), key=lambda j: rank(study.measurements[j]))
         if rank(study.measurements[best]) < rank(self.best):
             self.best_point, self.best = dict(study.points[best]), study.measurements[best]
+            self.iterations[len(self.iterations) - len(study.points) + best]["accepted"] = True
             self.fresh.clear()  # measured from a neighbour: re-measure rather than stop on it
             self.log(f"continuing from the perturbed point {self._show(self.best_point)}")
 
