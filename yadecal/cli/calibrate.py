@@ -28,9 +28,9 @@ from yadecal.executors import LocalExecutor
 def calibrate(config: Path, out: Path, jobs):
     """Calibrate the [calibration.parameters] of CONFIG until its failure line hits [target].
 
-    A sensitivity study (the start point and one perturbed point per parameter, same
-    seeds) gives the Jacobian of (phi, c); bounded, damped Gauss-Newton steps with Broyden
-    updates follow. Every failure line is journaled in DIR/journal.jsonl and every test
+    The start point's failure line first; then a sensitivity study (one point per
+    parameter, perturbed toward the target, same seeds) gives the Jacobian of (phi, c) and
+    the best point so far; bounded, damped Gauss-Newton steps with Broyden updates follow. Every failure line is journaled in DIR/journal.jsonl and every test
     kept in DIR/runs: the same command after a crash or Ctrl-C continues where it stopped.
 
     Exit status: 0 converged, 3 stopped at the noise floor of the failure line,
