@@ -30,8 +30,9 @@ def calibrate(config: Path, out: Path, jobs):
 
     The start point's failure line first; then a sensitivity study (one point per
     parameter, perturbed toward the target, same seeds) gives the Jacobian of (phi, c) and
-    the best point so far; bounded, damped Gauss-Newton steps with Broyden updates follow. Every failure line is journaled in DIR/journal.jsonl and every test
-    kept in DIR/runs: the same command after a crash or Ctrl-C continues where it stopped.
+    the best point so far; bounded, damped Gauss-Newton steps with Broyden updates follow.
+    Every failure line is journaled in DIR/journal.jsonl and every test kept in DIR/runs:
+    the same command after a crash or Ctrl-C continues where it stopped.
 
     Exit status: 0 converged, 3 stopped at the noise floor of the failure line,
     4 budget (calibration.max_simulations) spent, 5 blocked by a bound; 1 error, 2 bad input.
