@@ -9,6 +9,7 @@ import pytest
 from yadecal.calibrate import (
     COHESION_PARAMETERS,
     CalibrationError,
+    Measurement,
     Parameter,
     Problem,
     Status,
@@ -161,8 +162,8 @@ def test_perturbations_point_toward_the_target_and_a_better_one_is_continued_fro
     outcome = calibrate(problem, double)
     assert_converged(outcome, problem)
     start, perturbed = double.batches[0][0], double.batches[1]
-    assert [p["friction_deg"] - start["friction_deg"] for p in perturbed][0] < 0
-    assert [p["cohesion"] - start["cohesion"] for p in perturbed][1] < 0
+    assert perturbed[0]["friction_deg"] < start["friction_deg"]
+    assert perturbed[1]["cohesion"] < start["cohesion"]
     sensitivity_rows = [row for row in outcome.iterations if row["kind"] == "sensitivity"]
     adopted = [row for row in sensitivity_rows if row["accepted"]]
     assert len(adopted) == 1
@@ -338,8 +339,9 @@ def test_broyden_update_reproduces_the_last_accepted_step():
 def test_sensitivity_steps_inward_at_a_bound_in_one_batch():
     problem = make_problem(STARTS[3], method="joint")
     double = AnalyticShearDouble()
-    study = sensitivity(problem, double, STARTS[3])
-    assert len(double.batches) == 1 and len(double.batches[0]) == 4
+    (base,) = [Measurement.of(result) for result in double([STARTS[3]])]
+    study = sensitivity(problem, double, STARTS[3], base)
+    assert len(double.batches) == 2 and len(double.batches[1]) == 3
     assert [p[n] for p, n in zip(study.points, study.names, strict=True)] == [44.0, 0.85, 1700.0]
     np.testing.assert_allclose(study.jacobian, [[0.8, 3.0, 0.0], [20.0, 0.0, 0.9]], atol=1e-9)
     assert study.measurable == (True, True, True)

@@ -207,16 +207,16 @@ def sensitivity(
     problem: Problem,
     evaluate: Evaluate,
     base: dict[str, float],
+    base_measurement: Measurement,
     names: Sequence[str] | None = None,
-    base_measurement: Measurement | None = None,
     log: Callable[[str], None] = _quiet,
     directions: dict[str, int] | None = None,
 ) -> Sensitivity:
     """Perturb each named parameter by PERTURBATION of its range, all points in one parallel batch.
 
     A step goes up, or the way `directions` gives (+1 or -1), and into the interior when that
-    would leave the range.  The base point is evaluated in the same batch unless its measurement
-    is passed.  A parameter whose effect on every macro value it should move
+    would leave the range; `base_measurement` is the base point's line.  A parameter whose
+    effect on every macro value it should move
     stays within NOISE_SIGMAS combined standard errors is logged and marked not measurable.
     """
     by_name = {p.name: p for p in problem.parameters}
@@ -230,12 +230,9 @@ def sensitivity(
             sign = -sign
         step = sign * PERTURBATION * span
         points.append({**base, name: _clip(base[name] + step, parameter)})
-    batch = [dict(base), *points] if base_measurement is None else points
-    measured = [Measurement.of(result) for result in evaluate(batch)]
-    if len(measured) != len(batch):
-        raise ValueError(f"evaluate returned {len(measured)} results for {len(batch)} points")
-    if base_measurement is None:
-        base_measurement = measured.pop(0)
+    measured = [Measurement.of(result) for result in evaluate(points)]
+    if len(measured) != len(points):
+        raise ValueError(f"evaluate returned {len(measured)} results for {len(points)} points")
     for point, m in zip([base, *points], [base_measurement, *measured], strict=True):
         if not np.all(np.isfinite(m.values)):
             raise CalibrationError(f"no failure line could be fitted at {point}")
@@ -444,7 +441,7 @@ class _Run:
         if self._off_target(self.best):
             self.log(f"sensitivity study at the start point: {n} evaluations in one batch")
             study = sensitivity(
-                self.problem, self._measure, self.best_point, base_measurement=self.best,
+                self.problem, self._measure, self.best_point, self.best,
                 log=self.log, directions=self._toward_target(self.best),
             )
             self._adopt(study, "sensitivity", self.stage)
@@ -495,7 +492,7 @@ class _Run:
         self.log(f"re-measuring the Jacobian of {self._list(active)} at the best point")
         names = [self.names[i] for i in active]
         study = sensitivity(
-            self.problem, self._measure, self.best_point, names, self.best, log=self.log,
+            self.problem, self._measure, self.best_point, self.best, names, log=self.log,
             directions=self._toward_target(self.best),
         )
         self._adopt(study, "remeasure", self.stage)
