@@ -17,6 +17,7 @@ from yadecal import __version__
 from yadecal.config import Config
 
 SHEAR_TEMPLATE = "shear_box.py.j2"
+REFERENCE_TIMESTEP_SAFETY = 0.5  # the default shear.timestep_safety; budgets are set for it
 
 
 @dataclass(frozen=True)
@@ -40,9 +41,17 @@ class Protocol:
 
     @classmethod
     def for_config(cls, config: Config) -> Protocol:
-        """Servo speed limits follow the shear velocity so the lid keeps up with dilation."""
+        """Servo speed limits follow the shear velocity so the lid keeps up with dilation;
+        step budgets follow the timestep, so a retry at a quarter of the timestep gets four
+        times the steps to cover the same simulated time (not a spurious not_settled)."""
         velocity = config.shear.velocity
-        return cls(consolidate_max_speed=10.0 * velocity, shear_max_speed=10.0 * velocity)
+        steps = REFERENCE_TIMESTEP_SAFETY / config.shear.timestep_safety
+        return cls(
+            consolidate_max_speed=10.0 * velocity,
+            shear_max_speed=10.0 * velocity,
+            settle_max_steps=math.ceil(cls.settle_max_steps * steps),
+            consolidate_max_steps=math.ceil(cls.consolidate_max_steps * steps),
+        )
 
 
 def preparation_friction_deg(config: Config) -> float:
