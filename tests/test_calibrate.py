@@ -371,8 +371,8 @@ def test_resume_from_a_journal_cut_at_every_point(tmp_path, method, nonlinear, p
     reference = calibrate(problem, double(), Journal(full_path))
     assert reference.status is Status.CONVERGED
     full_text = full_path.read_text()
-    lines = full_text.splitlines(keepends=True)
-    points = [json.loads(line)["point"] for line in lines]
+    lines = full_text.splitlines(keepends=True)  # the header, then one line per evaluation
+    points = [json.loads(line)["point"] for line in lines[1:]]
     assert points == [it["parameters"] for it in reference.iterations]
 
     cuts = [("".join(lines[:k]), k) for k in range(len(lines) + 1)]
@@ -383,7 +383,7 @@ def test_resume_from_a_journal_cut_at_every_point(tmp_path, method, nonlinear, p
         counting = double()
         resumed = calibrate(problem, counting, Journal(path))
         assert as_json(resumed) == as_json(reference), k
-        assert counting.points == points[k:], k
+        assert counting.points == points[max(k - 1, 0):], k
         assert path.read_text() == full_text, k
 
 
