@@ -7,6 +7,7 @@ import os
 from matplotlib.figure import Figure
 
 from yadecal.calibrate import Target
+from yadecal.store import write_atomic
 
 MARKERS = {"start": "s", "sensitivity": "^", "remeasure": "v", "step": "o", "rejected step": "x"}
 
@@ -66,4 +67,4 @@ def plot_convergence(iterations: list[dict], target: Target, path: str | os.Path
     ax_u.set_xlabel("evaluation")
     if iterations:
         ax_u.legend(fontsize="small")
-    figure.savefig(path, dpi=120)
+    write_atomic(path, lambda tmp: figure.savefig(tmp, dpi=120, format="png"))

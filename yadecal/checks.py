@@ -8,6 +8,7 @@ failures a new attempt can cure and how the attempt differs.
 from __future__ import annotations
 
 import json
+import signal
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +34,7 @@ class FinishedRun:
     run_dir: Path
     exit_code: int | None
     timed_out: bool
+    launch_error: str | None = None
     scene: dict = field(default_factory=dict)
     log: pd.DataFrame | None = None
 
@@ -53,6 +55,34 @@ def timed_out(run: FinishedRun) -> Failure | None:
     return None
 
 
+_LAUNCH_EXIT_CODES = (126, 127)  # the shell's "cannot execute" and "not found"
+_IMPORT_ERRORS = ("ModuleNotFoundError", "ImportError")
+
+
+def launched(run: FinishedRun) -> Failure | None:
+    """The interpreter could not start, or could not import YADE: the installation, not the
+    test, failed."""
+    if run.launch_error is not None:
+        return Failure("launcher_error", f"YADE could not be started: {run.launch_error}")
+    if run.exit_code in _LAUNCH_EXIT_CODES:
+        return Failure("launcher_error", f"YADE could not be started (status {run.exit_code})")
+    if run.exit_code == 1 and any(name in run.tail() for name in _IMPORT_ERRORS):
+        return Failure("launcher_error", "YADE's Python modules could not be imported")
+    return None
+
+
+_CRASH_SIGNALS = frozenset({signal.SIGSEGV, signal.SIGABRT, signal.SIGFPE, signal.SIGBUS})
+
+
+def killed_from_outside(run: FinishedRun) -> Failure | None:
+    """A signal that YADE did not raise itself (the OOM killer, an administrator's kill)."""
+    code = run.exit_code
+    if code is None or code >= 0 or -code in _CRASH_SIGNALS:
+        return None
+    name = signal.Signals(-code).name if -code in signal.valid_signals() else str(-code)
+    return Failure("killed", f"YADE was killed by signal {name} from outside yadecal")
+
+
 def reported_by_script(run: FinishedRun) -> Failure | None:
     """The script's own diagnosis (bad packing, not settled, exploded, escaped, ...)."""
     path = run.run_dir / "failure.json"
@@ -63,8 +93,11 @@ def reported_by_script(run: FinishedRun) -> Failure | None:
 
 
 def exit_status(run: FinishedRun) -> Failure | None:
-    if run.exit_code != 0:
-        return Failure("script_error", f"YADE exited with status {run.exit_code}")
+    code = run.exit_code
+    if code is not None and code < 0:
+        return Failure("script_error", f"YADE crashed with signal {signal.Signals(-code).name}")
+    if code != 0:
+        return Failure("script_error", f"YADE exited with status {code}")
     return None
 
 
@@ -92,14 +125,18 @@ def nothing_escaped(run: FinishedRun) -> Failure | None:
     return None
 
 
-CHECKS: tuple[Callable[[FinishedRun], Failure | None], ...] = (
-    timed_out, reported_by_script, exit_status, scene_written, force_log_complete,
-    nothing_escaped,
+Check = Callable[[FinishedRun], Failure | None]
+# A preparation writes no force log: its run is judged by how it ended.
+PREPARATION_CHECKS: tuple[Check, ...] = (
+    timed_out, launched, killed_from_outside, reported_by_script, exit_status,
+)
+CHECKS: tuple[Check, ...] = PREPARATION_CHECKS + (
+    scene_written, force_log_complete, nothing_escaped,
 )
 
 
-def first_failure(run: FinishedRun) -> Failure | None:
-    for check in CHECKS:
+def first_failure(run: FinishedRun, checks: tuple[Check, ...] = CHECKS) -> Failure | None:
+    for check in checks:
         failure = check(run)
         if failure is not None:
             return failure
@@ -127,6 +164,12 @@ TIMESTEP_FACTOR = 0.25
 RESEED_OFFSET = 1000
 SMALLER_TIMESTEP = frozenset({"exploded", "timeout", "not_settled", "not_consolidated"})
 ANOTHER_SEED = frozenset({"bad_packing"})
+
+
+# Failures of the machine, not of the test: kept in result.json for the user to read, but
+# never reused, so the next command runs the test again (with a longer yade.timeout_s, a
+# repaired installation, memory freed).
+ENVIRONMENTAL = frozenset({"timeout", "killed", "launcher_error"})
 
 
 def retry_change(kind: str) -> str | None:

@@ -14,6 +14,7 @@ import pandas as pd  # noqa: E402
 
 from yadecal.analysis import ShearSummary  # noqa: E402
 from yadecal.fitting import STRENGTHS, LineFit  # noqa: E402
+from yadecal.store import write_atomic  # noqa: E402
 
 KPA = 1e-3
 MM = 1e3
@@ -23,9 +24,14 @@ MAX_LEGEND_ENTRIES = 12
 
 def _save(fig, path: str | PathLike[str]) -> None:
     try:
-        fig.savefig(path, dpi=120)
+        save_figure(fig, path)
     finally:
         plt.close(fig)
+
+
+def save_figure(figure, path: str | PathLike[str]) -> None:
+    """A PNG written atomically: a kill while plotting never leaves a truncated image."""
+    write_atomic(path, lambda tmp: figure.savefig(tmp, dpi=120, format="png"))
 
 
 def plot_shear_curve(

@@ -22,7 +22,7 @@ from pathlib import Path
 from yadecal import checks
 from yadecal.analysis import summarize
 from yadecal.config import Config
-from yadecal.engine import YadeEngine, find_engine, run_script
+from yadecal.engine import RunOutcome, YadeEngine, find_engine, run_script
 from yadecal.scripts import preparation_friction_deg, render_shear_script
 from yadecal.store import RESULT_FILE, RunStore, content_key, write_json_atomic
 
@@ -147,11 +147,34 @@ def run_test(
             if result["status"] == "ok" or change is None or len(attempts) > checks.MAX_RETRIES:
                 break
             _archive(run_dir, len(attempts))
+            attempts[-1]["stderr_file"] = f"attempt-{len(attempts)}/{result['stderr_file']}"
             attempt = attempt.retried(change)
             rendered = _keys(attempt, engine)
-        result |= {"attempts": attempts, "key": key, "yade_version": engine.version}
+        result |= _first_cause(attempts) | {
+            "attempts": attempts,
+            "key": key,
+            "yade_version": engine.version,
+            "reusable": result["status"] not in checks.ENVIRONMENTAL,
+        }
         write_json_atomic(run_dir / RESULT_FILE, result)
         return TestRecord(result, run_dir, reused=False)
+
+
+def _first_cause(attempts: list[dict]) -> dict:
+    """When every attempt failed, the first failure is the cause: the retries only changed
+    the timestep or seed to cure it, so a later, different failure (a sample that does not
+    settle at 1/16 of the timestep after two explosions) is a consequence, not the cause."""
+    first, last = attempts[0], attempts[-1]
+    if last["status"] == "ok" or first["status"] == last["status"]:
+        return {}
+    later = ", ".join(a["status"] for a in attempts[1:])
+    message = f"{first['failure_message']} (the retries failed too: {later})"
+    if first["status"] == "exploded":
+        message += (
+            "; a smaller timestep did not help, so the normal stress or shear velocity is "
+            "probably too large for the particles' stiffness (material.young)"
+        )
+    return {"status": first["status"], "failure_message": message}
 
 
 def _attempt(
@@ -167,12 +190,23 @@ def _attempt(
     if sample_key is not None:
         failure = _ensure_sample(test, store, engine, sample_key)
         if failure is not None:
-            return result | failure | {"wall_time_s": 0.0}
+            return result | failure
     (run_dir / SCRIPT_FILE).write_text(script)
+    outcome, run = _run(test, engine, run_dir)
+    return result | _assess(test, run) | {
+        "wall_time_s": outcome.wall_time_s,
+        "stderr_file": "stderr.txt",
+    }
+
+
+def _run(
+    test: ShearTest, engine: YadeEngine, run_dir: Path
+) -> tuple[RunOutcome, checks.FinishedRun]:
+    """Run the script in `run_dir` under the test's thread count and time limit."""
     config = test.config
     outcome = run_script(engine, run_dir / SCRIPT_FILE, config.yade.threads, config.yade.timeout_s)
-    run = checks.FinishedRun(run_dir, outcome.exit_code, outcome.timed_out)
-    return result | _assess(test, run) | {"wall_time_s": outcome.wall_time_s}
+    run = checks.FinishedRun(run_dir, outcome.exit_code, outcome.timed_out, outcome.launch_error)
+    return outcome, run
 
 
 def _attempt_summary(test: ShearTest, result: dict) -> dict:
@@ -182,6 +216,7 @@ def _attempt_summary(test: ShearTest, result: dict) -> dict:
         "seed": test.seed,
         "timestep_safety": test.config.shear.timestep_safety,
         "wall_time_s": result["wall_time_s"],
+        "stderr_file": result["stderr_file"],
     }
 
 
@@ -197,25 +232,29 @@ def _archive(run_dir: Path, number: int) -> None:
 def _ensure_sample(
     test: ShearTest, store: RunStore, engine: YadeEngine, sample_key: str
 ) -> dict | None:
-    """Prepare the shared sample once; returns a failure record when preparation failed."""
+    """Prepare the shared sample once; returns a failure record when preparation failed.
+
+    The record names the preparation's own stderr (relative to the test's run directory)
+    and its wall time, so the user is sent to a file that exists."""
     with store.claim("samples", sample_key):
         found = store.finished("samples", sample_key)
         if found is None:
             run_dir = store.fresh_directory("samples", sample_key)
             (run_dir / SCRIPT_FILE).write_text(sample_script(test))
-            config = test.config
-            outcome = run_script(
-                engine, run_dir / SCRIPT_FILE, config.yade.threads, config.yade.timeout_s
-            )
-            run = checks.FinishedRun(run_dir, outcome.exit_code, outcome.timed_out)
-            failure = (
-                checks.timed_out(run) or checks.reported_by_script(run) or checks.exit_status(run)
-            )
+            outcome, run = _run(test, engine, run_dir)
+            failure = checks.first_failure(run, checks.PREPARATION_CHECKS)
             found = _failure_record(failure, run) if failure else {"status": "ok"}
+            found |= {
+                "wall_time_s": outcome.wall_time_s,
+                "reusable": found["status"] not in checks.ENVIRONMENTAL,
+            }
             write_json_atomic(run_dir / RESULT_FILE, found)
     if found["status"] == "ok":
         return None
-    return found | {"failure_message": f"sample preparation failed: {found['failure_message']}"}
+    return found | {
+        "failure_message": f"sample preparation failed: {found['failure_message']}",
+        "stderr_file": f"../../samples/{sample_key}/stderr.txt",
+    }
 
 
 def _base_result(test: ShearTest) -> dict:

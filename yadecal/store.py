@@ -13,7 +13,7 @@ import hashlib
 import json
 import os
 import shutil
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -28,14 +28,23 @@ def content_key(*parts: str) -> str:
     return digest.hexdigest()[:20]
 
 
-def write_json_atomic(path: Path, data: object) -> None:
-    """Write then rename, with fsync, so readers never see a partial file."""
+def write_atomic(path: str | os.PathLike[str], write: Callable[[Path], None]) -> None:
+    """`write(tmp)` fills a temporary file, which is fsynced and renamed onto `path`: a kill
+    at any moment leaves the old file or the new one, never a partial one."""
+    path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as handle:
-        json.dump(data, handle, indent=2, sort_keys=True, allow_nan=False)
-        handle.flush()
+    write(tmp)
+    with open(tmp, "rb+") as handle:
         os.fsync(handle.fileno())
     os.replace(tmp, path)
+
+
+def write_json_atomic(path: Path, data: object) -> None:
+    def dump(tmp: Path) -> None:
+        with open(tmp, "w") as handle:
+            json.dump(data, handle, indent=2, sort_keys=True, allow_nan=False)
+
+    write_atomic(path, dump)
 
 
 def read_json(path: Path) -> dict:
@@ -70,11 +79,14 @@ class RunStore:
         return self.root / kind / key
 
     def finished(self, kind: str, key: str) -> dict | None:
+        """The stored result, unless it records a failure of the machine (a timeout, a broken
+        launcher: `"reusable": false`), which the next command runs again."""
         path = self.directory(kind, key) / RESULT_FILE
         try:
-            return read_json(path)
+            result = read_json(path)
         except (FileNotFoundError, json.JSONDecodeError):
             return None
+        return result if result.get("reusable", True) else None
 
     def fresh_directory(self, kind: str, key: str) -> Path:
         """An empty directory for a run, clearing what an interrupted attempt left."""

@@ -11,13 +11,22 @@ from yadecal.cli.render import render
 from yadecal.cli.shear import shear
 from yadecal.cli.status import status
 
+INTERRUPTED_EXIT = 130  # 128 + SIGINT, what shells report for a command stopped by Ctrl-C
+
 
 class _Commands(click.Group):
-    """Turns a full disk into one line instead of a traceback, whatever command hit it."""
+    """Turns a full disk or a Ctrl-C into one line instead of a traceback, whatever command
+    hit it; Ctrl-C exits 130 like any interrupted command."""
 
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)
+        except KeyboardInterrupt:
+            click.echo(
+                "\ninterrupted: finished tests are kept; run the same command again to go on",
+                err=True,
+            )
+            raise click.exceptions.Exit(INTERRUPTED_EXIT) from None
         except OSError as err:
             if err.errno != errno.ENOSPC:
                 raise

@@ -61,14 +61,17 @@ def _single(test: ShearTest, store: RunStore, out: Path) -> None:
     record: TestRecord = run_test(test, store)
     progress.finished(record)
     progress.close()
-    for name in ("shear.py", "force_log.csv", "result.json", "stderr.txt"):
-        if (record.run_dir / name).exists():
-            shutil.copyfile(record.run_dir / name, out / name)
     result = record.result
+    stderr = (record.run_dir / result.get("stderr_file", "stderr.txt")).resolve()
+    for source in ("shear.py", "force_log.csv", "result.json"):
+        if (record.run_dir / source).exists():
+            shutil.copyfile(record.run_dir / source, out / source)
+    if stderr.exists():
+        shutil.copyfile(stderr, out / "stderr.txt")
     if not record.ok:
         raise click.ClickException(
             f"test failed ({result['status']}): {result.get('failure_message', '')}; "
-            f"see {record.run_dir}/stderr.txt"
+            f"see {stderr}"
         )
     log = read_force_log(record.run_dir / "force_log.csv")
     summary = summarize(log, test.normal_stress, test.config.shear.displacement)
