@@ -1,11 +1,17 @@
 """Calibrator against a fast closed-form test double of the YADE failure-line evaluation."""
 
+import importlib
 import json
+import tomllib
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from click.testing import CliRunner
 
+from tests.conftest import ROOT, write_toml
+from yadecal import calibration_run
 from yadecal.calibrate import (
     COHESION_PARAMETERS,
     CalibrationError,
@@ -18,6 +24,8 @@ from yadecal.calibrate import (
     sensitivity,
 )
 from yadecal.calibration_plots import plot_convergence
+from yadecal.calibration_run import journal_fingerprint
+from yadecal.config import parse_config
 from yadecal.journal import Journal
 
 BOUNDS = {"friction_deg": (10.0, 50.0), "rolling_eta": (0.0, 1.0), "cohesion": (0.0, 2000.0)}
@@ -419,3 +427,142 @@ def test_plot_convergence_writes_png(tmp_path):
     path = tmp_path / "convergence.png"
     plot_convergence(outcome.iterations, problem.target, path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# -- `yadecal calibrate` into a directory that already has a journal -------------------------
+
+calibrate_command = importlib.import_module("yadecal.cli.calibrate")
+
+
+class ConfiguredShearDouble(AnalyticShearDouble):
+    """TEST DOUBLE for calibration_run.YadeEvaluator: the analytic line of the config's point.
+
+    c scales with material.young / 5e7, so an edited config has other failure lines, as it
+    would in YADE; a line counts the config's tests per line.
+    """
+
+    def __init__(self, config, store, executor):
+        super().__init__(n_tests=len(config.shear.normal_stresses) * config.shear.repeats)
+        self.scale = config.material.young / 5e7
+        self.failures = Counter()  # failed shear tests: the double has none
+
+    def response(self, p):
+        phi, c = super().response(p)
+        return phi, c * self.scale
+
+
+@pytest.fixture
+def cli_doubles(monkeypatch):
+    """`yadecal calibrate` in-process on the test double, without YADE; one double per run."""
+    doubles = []
+
+    def evaluator(*args):
+        doubles.append(ConfiguredShearDouble(*args))
+        return doubles[-1]
+
+    monkeypatch.setattr(calibration_run, "YadeEvaluator", evaluator)
+    # the report simulates the final line once more; its files are not what is tested here
+    monkeypatch.setattr(calibration_run, "write_report", lambda config, outcome, ev, out: None)
+    return doubles
+
+
+def quickstart_data(**changes):
+    """The quickstart scene calibrating friction and cohesion toward the double's TRUTH."""
+    data = tomllib.loads((ROOT / "campaigns" / "quickstart.toml").read_text())
+    truth = {"friction_deg": 32.0, "cohesion": 800.0}
+    phi, c = AnalyticShearDouble().response(truth)
+    data["target"] |= {"phi_deg": phi, "c_pa": c, "phi_tol_deg": 0.5, "c_tol_pa": 20.0}
+    data["calibration"]["parameters"] = {
+        name: {"start": STARTS[0][name], "min": BOUNDS[name][0], "max": BOUNDS[name][1]}
+        for name in truth
+    }
+    for dotted, value in changes.items():
+        section, key = dotted.split(".")
+        data.setdefault(section, {})[key] = value
+    return data
+
+
+def run_calibrate(tmp_path, out, **changes):
+    path = write_toml(tmp_path / "calibrate.toml", quickstart_data(**changes))
+    return CliRunner().invoke(calibrate_command.calibrate, [str(path), "--out", str(out)])
+
+
+def test_a_config_edited_between_runs_into_the_same_out_is_refused(tmp_path, cli_doubles):
+    # issue 11, 1: the second run replayed the first one's lines and printed CONVERGED
+    out = tmp_path / "Q"
+    first = run_calibrate(tmp_path, out)
+    assert first.exit_code == 0 and "CONVERGED" in first.output, first.output
+    journal = (out / "journal.jsonl").read_bytes()
+    second = run_calibrate(tmp_path, out, **{"material.young": 2e8})
+    assert second.exit_code == 2, second.output
+    assert "Traceback" not in second.output
+    assert second.output.strip() == (
+        f"Error: {out}/journal.jsonl was made by another config: material.young differs "
+        f"(5e+07 vs 2e+08); use another --out or delete {out}/journal.jsonl"
+    )
+    assert len(cli_doubles) == 1  # refused before an evaluator existed
+    assert (out / "journal.jsonl").read_bytes() == journal
+
+
+def test_the_same_config_resumes_from_the_journal_without_evaluating(tmp_path, cli_doubles):
+    out = tmp_path / "Q"
+    first = run_calibrate(tmp_path, out)
+    journal = (out / "journal.jsonl").read_text()
+    again = run_calibrate(tmp_path, out)
+    assert again.exit_code == 0, again.output
+    assert cli_doubles[0].points and cli_doubles[1].points == []
+    assert "replaying" in again.output
+    assert again.output.splitlines()[-9:] == first.output.splitlines()[-9:]  # the same summary
+    assert (out / "journal.jsonl").read_text() == journal
+
+
+def test_how_tests_run_is_not_part_of_the_fingerprint(tmp_path, cli_doubles):
+    out = tmp_path / "Q"
+    assert run_calibrate(tmp_path, out).exit_code == 0
+    journal = (out / "journal.jsonl").read_text()
+    changes = {"executor.jobs": 1, "yade.timeout_s": 60.0, "yade.threads": 2,
+               "calibration.max_simulations": 400}
+    for dotted, value in changes.items():
+        again = run_calibrate(tmp_path, out, **{dotted: value})
+        assert again.exit_code == 0, (dotted, again.output)
+        assert cli_doubles[-1].points == [], dotted
+    assert (out / "journal.jsonl").read_text() == journal
+
+
+def test_a_journal_with_a_torn_last_line_resumes(tmp_path, cli_doubles):
+    out = tmp_path / "Q"
+    assert run_calibrate(tmp_path, out).exit_code == 0
+    path = out / "journal.jsonl"
+    full = path.read_text()
+    *kept, last = full.splitlines(keepends=True)
+    path.write_text("".join(kept) + last[: len(last) // 2])  # kill -9 during the last write
+    again = run_calibrate(tmp_path, out)
+    assert again.exit_code == 0, again.output
+    assert cli_doubles[1].points == [json.loads(last)["point"]]  # only the lost line again
+    assert path.read_text() == full
+
+
+def test_a_journal_from_before_the_header_is_refused(tmp_path, cli_doubles):
+    out = tmp_path / "Q"
+    assert run_calibrate(tmp_path, out).exit_code == 0
+    path = out / "journal.jsonl"
+    old = "".join(path.read_text().splitlines(keepends=True)[1:])  # as yadecal wrote it before
+    path.write_text(old)
+    again = run_calibrate(tmp_path, out)
+    assert again.exit_code == 2 and len(again.output.strip().splitlines()) == 1, again.output
+    assert "has no header saying which config made it" in again.output
+    assert f"delete {path}" in again.output
+    assert path.read_text() == old and len(cli_doubles) == 1
+
+
+def test_the_fingerprint_covers_every_section_but_how_tests_run():
+    config = parse_config(quickstart_data(**{"executor.jobs": 2}), "quickstart.toml")
+    fingerprint = journal_fingerprint(config, "2023.02a")
+    assert fingerprint["material.young"] == 5e7
+    assert fingerprint["calibration.parameters.cohesion.max"] == 2000.0
+    assert fingerprint["target.strength"] == "peak" and fingerprint["yade.version"] == "2023.02a"
+    assert fingerprint["shear.normal_stresses"] == [10e3, 20e3, 30e3, 40e3]
+    sections = {key.split(".")[0] for key in fingerprint}
+    assert sections == set(config.to_dict()) - {"executor"} | {"yadecal"}
+    assert not {"yade.timeout_s", "yade.threads", "yade.executable"} & set(fingerprint)
+    assert "calibration.max_simulations" not in fingerprint

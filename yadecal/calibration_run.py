@@ -10,9 +10,11 @@ from pathlib import Path
 
 import pandas as pd
 
+from yadecal import __version__
 from yadecal.calibrate import Outcome, Parameter, Problem, Target, calibrate
 from yadecal.calibration_plots import plot_convergence
 from yadecal.config import Config
+from yadecal.engine import find_engine
 from yadecal.executors import Executor
 from yadecal.failure_line import LineRun, design, fit_records, write_outputs
 from yadecal.journal import Journal
@@ -41,6 +43,39 @@ class LineEvaluation:
             ],
             "fit_errors": self.line.fit_errors,
         }
+
+
+# Config keys that say how and where tests run, not what they measure.  Everything else counts,
+# so a section added later counts too.  yade.threads and yade.executable are left out like in
+# the run store's key (the YADE version stands for the launcher); a bigger max_simulations
+# only lets a calibration stopped on its budget go on along the same path.
+NOT_IN_FINGERPRINT = (
+    "executor",
+    "yade.executable",
+    "yade.threads",
+    "yade.timeout_s",
+    "calibration.max_simulations",
+)
+
+
+def _flat(table: dict, prefix: str = "") -> dict[str, object]:
+    flat: dict[str, object] = {}
+    for key, value in table.items():
+        if isinstance(value, dict):
+            flat |= _flat(value, f"{prefix}{key}.")
+        else:
+            flat[prefix + key] = value
+    return flat
+
+
+def journal_fingerprint(config: Config, yade_version: str) -> dict[str, object]:
+    """What besides the parameter point determines a journaled failure line, as dotted keys."""
+    flat = _flat(config.to_dict())
+    kept = {
+        key: value for key, value in flat.items()
+        if not any(key == skip or key.startswith(skip + ".") for skip in NOT_IN_FINGERPRINT)
+    }
+    return kept | {"yade.version": yade_version, "yadecal.version": __version__}
 
 
 def problem_of(config: Config) -> Problem:
@@ -106,10 +141,15 @@ def _point_key(point: dict[str, float]) -> tuple:
 def run_calibration(
     config: Config, out: Path, executor: Executor, log
 ) -> tuple[Outcome, Counter[str]]:
-    """The outcome, and the failed tests of this session by kind (they do not stop it)."""
+    """The outcome, and the failed tests of this session by kind (they do not stop it).
+
+    Raises JournalMismatch before anything runs when out's journal belongs to another config.
+    """
+    version = find_engine(config.yade.executable).version
+    journal = Journal(out / "journal.jsonl", journal_fingerprint(config, version))
     store = RunStore(out / "runs")
     evaluator = YadeEvaluator(config, store, executor)
-    outcome = calibrate(problem_of(config), evaluator, Journal(out / "journal.jsonl"), log)
+    outcome = calibrate(problem_of(config), evaluator, journal, log)
     write_report(config, outcome, evaluator, out)
     return outcome, evaluator.failures
 

@@ -19,6 +19,7 @@ from yadecal.cli.common import (
     read_config,
 )
 from yadecal.executors import LocalExecutor
+from yadecal.journal import JournalMismatch
 
 
 @click.command()
@@ -32,7 +33,9 @@ def calibrate(config: Path, out: Path, jobs):
     parameter, perturbed toward the target, same seeds) gives the Jacobian of (phi, c) and
     the best point so far; bounded, damped Gauss-Newton steps with Broyden updates follow.
     Every failure line is journaled in DIR/journal.jsonl and every test kept in DIR/runs:
-    the same command after a crash or Ctrl-C continues where it stopped.
+    the same command after a crash or Ctrl-C continues where it stopped. A DIR whose journal
+    was made by another config (other than executor, yade.threads, yade.timeout_s or
+    calibration.max_simulations) is refused with exit status 2.
 
     Exit status: 0 converged, 3 stopped at the noise floor of the failure line,
     4 budget (calibration.max_simulations) spent, 5 blocked by a bound; 1 error, 2 bad input.
@@ -52,6 +55,9 @@ def calibrate(config: Path, out: Path, jobs):
             )
         except CalibrationError as err:
             raise click.ClickException(str(err)) from None
+        except JournalMismatch as err:
+            journal = out / "journal.jsonl"
+            raise InputError(f"{err}; use another --out or delete {journal}") from None
         _summary(outcome, out)
         if failures:
             kinds = ", ".join(f"{n} {kind}" for kind, n in failures.most_common())
