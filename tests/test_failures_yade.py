@@ -57,8 +57,13 @@ def test_absurd_timestep_explodes_and_is_retried_with_a_smaller_one(tmp_path):
     assert record.result["status"] in ("ok", "exploded")
 
 
-def test_timeout_kills_yade_and_is_retried_until_the_limit(tmp_path):
-    record = run_test(own_sample_test(yade={"timeout_s": 1.5}), RunStore(tmp_path))
+def test_timeout_kills_yade_and_is_retried_until_the_limit_but_not_reused(tmp_path):
+    """A timeout is the machine's verdict, not the test's: the next command (with a larger
+    yade.timeout_s, or the same one on an idle machine) runs the test again."""
+    store = RunStore(tmp_path)
+    record = run_test(own_sample_test(yade={"timeout_s": 1.5}), store)
     assert record.result["status"] == "timeout"
     assert [a["status"] for a in record.result["attempts"]] == ["timeout"] * 3
     assert processes_under(tmp_path) == []
+    assert record.result["reusable"] is False
+    assert store.finished("tests", record.result["key"]) is None
