@@ -404,6 +404,32 @@ def test_journal_stores_the_extras_of_the_evaluation_result(tmp_path):
     assert set(result) >= {"phi_deg", "c_pa", "phi_se_deg", "c_se_pa", "n_tests"}
 
 
+@dataclass
+class TimedOutLineDouble(LineDouble):
+    """A line one of whose tests timed out: its evaluation says it must not be replayed."""
+
+    def to_dict(self):
+        return {"replayable": False}
+
+
+def test_a_line_with_a_timed_out_test_is_measured_again_on_resume(tmp_path):
+    path = tmp_path / "j.jsonl"
+    double = AnalyticShearDouble()
+
+    def first_line_times_out(points):
+        results = double(points)
+        if len(double.points) == len(points):  # the very first batch
+            results[0] = TimedOutLineDouble(**vars(results[0]))
+        return results
+
+    calibrate(make_problem(STARTS[0]), first_line_times_out, Journal(path))
+    first_point = double.points[0]
+    assert Journal(path).lookup(first_point) is None
+    resumed = AnalyticShearDouble()
+    calibrate(make_problem(STARTS[0]), resumed, Journal(path))
+    assert resumed.points[0] == first_point
+
+
 def test_status_exit_codes_and_cohesion_group():
     assert {s.name: s.exit_code for s in Status} == {
         "CONVERGED": 0,

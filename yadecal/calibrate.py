@@ -341,7 +341,7 @@ class _Run:
                 raise ValueError(f"evaluate returned {len(new)} results for {len(missing)} points")
             for i, result in zip(missing, new, strict=True):
                 results[i] = _result_record(result)
-                if journal:
+                if journal and results[i].get("replayable", True):
                     journal.append(points[i], results[i])
         fields = Measurement.__dataclass_fields__
         return [Measurement(**{key: result[key] for key in fields}) for result in results]

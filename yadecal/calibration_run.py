@@ -35,7 +35,10 @@ class LineEvaluation:
     line: LineRun
 
     def to_dict(self) -> dict:
+        """`replayable` is false when a test failed for the machine (a timeout): such a line
+        is not journaled, so a resumed calibration measures it again instead of replaying it."""
         return {
+            "replayable": all(r.result.get("reusable", True) for r in self.line.records),
             "tests": [
                 {"key": r.result.get("key"), "status": r.result["status"],
                  "normal_stress_pa": r.result["normal_stress_pa"], "seed": r.result["seed"]}
