@@ -8,6 +8,7 @@ Validation stops at the first mistake and reports it as one line naming file, ke
 import difflib
 import math
 import os
+import sys
 import tomllib
 from dataclasses import MISSING, dataclass, field, fields, replace
 
@@ -15,6 +16,12 @@ _MAX_FILL = 0.64  # random close packing: a denser cloud cannot be generated
 _MIN_FILL = 0.40  # below this the settled sample does not reach far enough past the shear plane
 _MIN_SIDES_PER_DIAMETER = 5  # fewer particles across a side than this and wall effects dominate
 _MIN_HEIGHT_PER_DIAMETER = 3.5  # each half of the box must hold more than a layer and a half
+# Limits a workstation can hold; values beyond them are typos, not experiments.
+MAX_SEED = 10**9  # seed + repeat + the two +1000 reseeds stay inside YADE's C int (makeCloud)
+MAX_TESTS = 10_000  # tests of one failure line (normal stresses x repeats)
+MAX_JOBS = 10_000  # concurrent YADE processes: more than the tests of a line is pointless
+_MAX_INT = 2**31 - 1  # any other count: inside YADE's C int
+_MAX_DIGITS = 100_000  # longest integer read (to name its key); reading is quadratic in digits
 
 
 class ConfigError(Exception):
@@ -28,7 +35,29 @@ class ConfigError(Exception):
         self.message = message
 
     def __str__(self) -> str:
-        return f"{self.source}: {self.key}: {self.message}"
+        return printable(f"{self.source}: {self.key}: {self.message}")
+
+
+def printable(text: str) -> str:
+    """Escape what a terminal would not show as itself (newline, ESC, ...), as repr() does,
+    so a key or path from a file can neither split the one-line error nor drive the terminal."""
+    if text.isprintable():
+        return text
+    return "".join(char if char.isprintable() else repr(char)[1:-1] for char in text)
+
+
+def _digits(value: int) -> int:
+    """Decimal digits of an integer without str(), which refuses more than 4300 of them."""
+    value = abs(value)
+    digits = max(1, int(value.bit_length() * 0.30102999566398120))  # log10(2)
+    return digits + 1 if value >= 10**digits else digits
+
+
+def _show(value: float) -> str:
+    """A number for a message: integers exactly, unless too long for one line."""
+    if isinstance(value, int):
+        return str(value) if _digits(value) <= 20 else f"an integer of {_digits(value)} digits"
+    return f"{value:g}"
 
 
 class _Invalid(Exception):
@@ -45,7 +74,12 @@ def _found(value: object) -> str:
     if isinstance(value, bool):
         return f"boolean {str(value).lower()}"
     kind = {str: "string", int: "integer", float: "float", list: "array", dict: "table"}
-    text = repr(value)
+    if isinstance(value, int) and _digits(value) > 20:
+        return _show(value)
+    try:
+        text = repr(value)
+    except (ValueError, RecursionError):  # an integer over 4300 digits, or nested too deeply
+        text = "..."
     if len(text) > 40:
         text = text[:37] + "..."
     return f"{kind.get(type(value), type(value).__name__)} {text}"
@@ -76,10 +110,10 @@ class _Number:
         if self.lo is None:
             return noun
         if self.hi is None:
-            return f"{noun} {'>' if self.lo_open else '>='} {self.lo:g}"
+            return f"{noun} {'>' if self.lo_open else '>='} {_show(self.lo)}"
         left = "(" if self.lo_open else "["
         right = ")" if self.hi_open else "]"
-        return f"{noun} in {left}{self.lo:g}, {self.hi:g}{right}"
+        return f"{noun} in {left}{_show(self.lo)}, {_show(self.hi)}{right}"
 
     def contains(self, value: float) -> bool:
         above = self.lo is None or (value > self.lo if self.lo_open else value >= self.lo)
@@ -92,32 +126,43 @@ class _Number:
             raise _Invalid(key, f"expected {self.describe()}, got {_found(value)}")
         if isinstance(value, float) and not math.isfinite(value):
             raise _Invalid(key, f"expected a finite number, got {_found(value)}")
-        if not self.contains(value):
-            raise _Invalid(key, f"expected {self.describe()}, got {value:g}")
-        return value if self.integer else float(value)
+        if not self.contains(value):  # exact for integers of any length, unlike float()
+            raise _Invalid(key, f"expected {self.describe()}, got {_show(value)}")
+        if self.integer:
+            return value
+        try:
+            return float(value)
+        except OverflowError:  # an integer beyond 1.8e308, in an interval without a top
+            raise _Invalid(key, f"expected a finite number, got {_show(value)}") from None
 
 
 @dataclass(frozen=True)
 class _NumberList:
-    """A non-empty array of distinct numbers, each passing `item`."""
+    """A non-empty array of at most `most` distinct numbers, each passing `item`."""
 
     item: _Number
+    most: int
 
     def describe(self) -> str:
-        return f"a non-empty array of distinct values, each {self.item.describe()}"
+        return (f"a non-empty array of at most {self.most} distinct values, "
+                f"each {self.item.describe()}")
 
     def __call__(self, value: object, key: str) -> tuple[float, ...]:
         if not isinstance(value, list) or not value:
             raise _Invalid(key, f"expected {self.describe()}, got {_found(value)}")
+        if len(value) > self.most:
+            raise _Invalid(key, f"expected {self.describe()}, got {len(value)} values")
         items = []
         for index, element in enumerate(value):
             try:
                 items.append(self.item(element, key))
             except _Invalid as err:
                 raise _Invalid(key, f"element {index}: {err.message}") from None
-        for index, item in enumerate(items):
-            if item in items[:index]:
-                raise _Invalid(key, f"expected distinct values, got {item:g} twice")
+        seen = set()  # linear: a list scan per value took 21 s for 40,000 values
+        for item in items:
+            if item in seen:
+                raise _Invalid(key, f"expected distinct values, got {_show(item)} twice")
+            seen.add(item)
         return tuple(items)
 
 
@@ -169,7 +214,7 @@ _NON_NEGATIVE = _Number(0)
 _ANGLE = _Number(0, 89)
 _UNIT = _Number(0, 1, lo_open=True)  # (0, 1]
 _FRACTION = _Number(0, 1, hi_open=True)  # [0, 1)
-_COUNT = _Number(1, integer=True)
+_LENGTH = _Number(1e-6, 10)  # m: from a micron to a room; sizes beyond are unit mistakes
 
 
 def _key(check, default=MISSING):
@@ -180,23 +225,23 @@ def _key(check, default=MISSING):
 @dataclass(frozen=True, kw_only=True)
 class YadeSection:
     executable: str = _key(_Text(), "yade")
-    threads: int = _key(_COUNT, 1)
-    timeout_s: float = _key(_POSITIVE, 1800.0)
+    threads: int = _key(_Number(1, 1024, integer=True), 1)
+    timeout_s: float = _key(_Number(0, 1e7, lo_open=True), 1800.0)  # 1e7 s: four months
 
 
 @dataclass(frozen=True, kw_only=True)
 class BoxSection:
     """Inner size of the shear box (m); height spans both halves, the shear plane is at half."""
 
-    length: float = _key(_POSITIVE)
-    width: float = _key(_POSITIVE)
-    height: float = _key(_POSITIVE)
+    length: float = _key(_LENGTH)
+    width: float = _key(_LENGTH)
+    height: float = _key(_LENGTH)
 
 
 @dataclass(frozen=True, kw_only=True)
 class ParticlesSection:
-    count: int = _key(_COUNT)
-    radius: float = _key(_POSITIVE)  # mean radius (m)
+    count: int = _key(_Number(1, 10**7, integer=True))  # 10 million spheres: ~20 GB in YADE
+    radius: float = _key(_LENGTH)  # mean radius (m)
     radius_rel_fuzz: float = _key(_FRACTION, 0.3)
     density: float = _key(_POSITIVE)  # kg/m3
 
@@ -221,14 +266,14 @@ class WallsSection:
 
 @dataclass(frozen=True, kw_only=True)
 class ShearSection:
-    normal_stresses: tuple[float, ...] = _key(_NumberList(_POSITIVE))  # Pa
-    repeats: int = _key(_COUNT, 1)
-    seed: int = _key(_Number(0, integer=True), 1)
+    normal_stresses: tuple[float, ...] = _key(_NumberList(_POSITIVE, MAX_TESTS))  # Pa
+    repeats: int = _key(_Number(1, 1000, integer=True), 1)
+    seed: int = _key(_Number(0, MAX_SEED, integer=True), 1)
     velocity: float = _key(_POSITIVE)  # m/s
     displacement: float = _key(_POSITIVE)  # m of travel
     damping: float = _key(_FRACTION, 0.2)
     timestep_safety: float = _key(_UNIT, 0.5)
-    log_points: int = _key(_Number(10, integer=True), 100)
+    log_points: int = _key(_Number(10, 100_000, integer=True), 100)
     # Friction while the sample is poured and settled; None = material.friction_deg. Fixed,
     # every friction value is compared on the same packings (common random numbers).
     preparation_friction_deg: float | None = _key(_ANGLE, None)
@@ -256,14 +301,14 @@ class ParameterRange:
 @dataclass(frozen=True, kw_only=True)
 class CalibrationSection:
     method: str = _key(_Choice(("staged", "joint")), "staged")
-    max_simulations: int = _key(_COUNT, 300)
+    max_simulations: int = _key(_Number(1, 10 * MAX_TESTS, integer=True), 300)
     parameters: tuple[ParameterRange, ...] = _key(_ParameterTables())
 
 
 @dataclass(frozen=True, kw_only=True)
 class ExecutorSection:
     kind: str = _key(_Choice(("local", "dask")), "local")
-    jobs: int | None = _key(_COUNT, None)  # None = number of cores
+    jobs: int | None = _key(_Number(1, MAX_JOBS, integer=True), None)  # None = number of cores
     address: str | None = _key(_Text(), None)  # dask scheduler address
 
 
@@ -387,6 +432,18 @@ def _check_calibration(config: Config) -> None:
             )
 
 
+def _check_tests(config: Config) -> None:
+    """A failure line is held in memory and run to the end: keep it a workstation's work."""
+    shear = config.shear
+    tests = len(shear.normal_stresses) * shear.repeats
+    if tests > MAX_TESTS:
+        raise _Invalid(
+            "shear.repeats",
+            f"{len(shear.normal_stresses)} normal stresses x {shear.repeats} repeats = {tests} "
+            f"tests, more than {MAX_TESTS}; use fewer repeats or normal stresses",
+        )
+
+
 def _check_geometry(config: Config) -> None:
     box, particles = config.box, config.particles
     diameter = 2 * particles.radius * (1 + particles.radius_rel_fuzz)
@@ -437,6 +494,7 @@ def parse_config(data: dict, source: str) -> Config:
                 sections[name] = None if name in _ABSENT_IS_NONE else cls()
         config = Config(source=source, **sections)
         _check_calibration(config)
+        _check_tests(config)
         _check_geometry(config)
     except _Invalid as err:
         raise ConfigError(source, err.key, err.message) from None
@@ -448,11 +506,36 @@ def read_toml(path: str | os.PathLike) -> dict:
     source = str(path)
     try:
         with open(path, "rb") as file:
-            return tomllib.load(file)
+            return _parse_toml(file.read().decode())
     except OSError as err:
         raise ConfigError(source, "(file)", f"cannot read: {err.strerror or err}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise ConfigError(source, "(file)", f"invalid TOML: {err}") from None
+    except ValueError:  # bare, from int(): even the raised limit was exceeded
+        raise ConfigError(
+            source, "(file)", f"invalid TOML: an integer of more than {_MAX_DIGITS} digits"
+        ) from None
+    except RecursionError:
+        raise ConfigError(
+            source, "(file)", "invalid TOML: arrays or inline tables nested too deeply"
+        ) from None
+
+
+def _parse_toml(text: str) -> dict:
+    """tomllib, reading integers past Python's 4300-digit limit (up to _MAX_DIGITS) so that
+    the checks can name the key of one; the process-wide limit is restored at once."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        raise
+    except ValueError:  # tomllib wraps all its own errors: this is int()'s digit limit
+        pass
+    previous = sys.get_int_max_str_digits()
+    sys.set_int_max_str_digits(_MAX_DIGITS)
+    try:
+        return tomllib.loads(text)
+    finally:
+        sys.set_int_max_str_digits(previous)
 
 
 def load_config(path: str | os.PathLike) -> Config:
