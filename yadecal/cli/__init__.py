@@ -7,6 +7,7 @@ import click
 from yadecal import __version__
 from yadecal.cli.calibrate import calibrate
 from yadecal.cli.campaign import campaign
+from yadecal.cli.common import InputError
 from yadecal.cli.render import render
 from yadecal.cli.shear import shear
 from yadecal.cli.status import status
@@ -15,12 +16,15 @@ INTERRUPTED_EXIT = 130  # 128 + SIGINT, what shells report for a command stopped
 
 
 class _Commands(click.Group):
-    """Turns a full disk or a Ctrl-C into one line instead of a traceback, whatever command
-    hit it; Ctrl-C exits 130 like any interrupted command."""
+    """Turns a full disk, a Ctrl-C or a bad option into one line instead of a traceback or
+    a usage text, whatever command hit it; Ctrl-C exits 130 like any interrupted command."""
 
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)
+        except click.UsageError as err:  # exit 2 still, one line naming the option
+            where = err.ctx.command_path if err.ctx else ctx.command_path
+            raise InputError(f"{err.format_message()} (see {where} --help)") from None
         except KeyboardInterrupt:
             click.echo(
                 "\ninterrupted: finished tests are kept; run the same command again to go on",

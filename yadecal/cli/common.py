@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -9,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from yadecal.config import Config, ConfigError, load_config
+from yadecal.config import MAX_JOBS, MAX_SEED, Config, ConfigError, load_config, printable
 from yadecal.engine import EngineError, find_engine
 from yadecal.store import file_lock
 
@@ -19,6 +20,30 @@ class InputError(click.ClickException):
 
     exit_code = 2
 
+    def __init__(self, message: str):
+        super().__init__(printable(message))
+
+
+_NAME_MAX = 255  # bytes of one path component on Linux file systems
+_PATH_MAX = 4095  # bytes of a whole path the kernel accepts
+
+
+def _check_out(ctx, param, value: Path) -> Path:
+    """A name the file system refuses is a mistake in the input, caught before anything."""
+    path = os.fsencode(value)
+    longest = max(map(len, path.split(b"/")))
+    if len(path) > _PATH_MAX or longest > _NAME_MAX:
+        raise click.BadParameter(
+            f"expected a path of at most {_PATH_MAX} bytes with names of at most {_NAME_MAX} "
+            f"between slashes, got {len(path)} bytes, the longest name {longest}", ctx, param)
+    return value
+
+
+def _check_finite(ctx, param, value: float | None) -> float | None:
+    if value is not None and not math.isfinite(value):
+        raise click.BadParameter(f"expected a finite number, got {value}", ctx, param)
+    return value
+
 
 def config_argument(function):
     return click.argument("config", type=click.Path(dir_okay=False, path_type=Path))(function)
@@ -27,13 +52,14 @@ def config_argument(function):
 def out_option(default: str):
     return click.option(
         "--out", "out", type=click.Path(file_okay=False, path_type=Path), default=default,
-        show_default=True, help="Output directory (created; holds the run store too).",
+        show_default=True, callback=_check_out,
+        help="Output directory (created; holds the run store too).",
     )
 
 
 def jobs_option(function):
     return click.option(
-        "--jobs", "-j", type=click.IntRange(min=1), default=None,
+        "--jobs", "-j", type=click.IntRange(1, MAX_JOBS), default=None,
         help="Concurrent YADE processes [default: [executor] jobs, else the number of cores].",
     )(function)
 
@@ -41,13 +67,13 @@ def jobs_option(function):
 def normal_stress_option(required: bool, help: str):
     return click.option(
         "--normal-stress", type=click.FloatRange(min=0, min_open=True), required=required,
-        default=None, help=help,
+        default=None, callback=_check_finite, help=help,
     )
 
 
 def seed_option(function):
     return click.option(
-        "--seed", type=click.IntRange(min=0), default=None,
+        "--seed", type=click.IntRange(0, MAX_SEED), default=None,
         help="Packing seed of the single test [default: shear.seed].",
     )(function)
 
@@ -72,9 +98,10 @@ def output_directory(out: Path) -> Iterator[Path]:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise click.ClickException(f"cannot create output directory {out}: {err}") from None
+        raise click.ClickException(
+            printable(f"cannot create output directory {out}: {err}")) from None
     if not os.access(out, os.W_OK):
-        raise click.ClickException(f"output directory {out} is not writable")
+        raise click.ClickException(printable(f"output directory {out} is not writable"))
     with file_lock(out / ".yadecal.lock", blocking=False) as acquired:
         if not acquired:
             raise click.ClickException(
