@@ -19,6 +19,7 @@ import pandas as pd
 
 from yadecal.campaign_plots import plot_maps, plot_parameters
 from yadecal.config import (
+    MAX_JOBS,
     Config,
     ConfigError,
     _found,
@@ -197,10 +198,11 @@ class _Table:
         return value
 
     def count(self, name: str, required: bool = False) -> int | None:
-        value = self._get(name, required, "an integer >= 1")
+        expected = f"an integer >= 1 and <= {MAX_JOBS}"  # jobs, cores, processes
+        value = self._get(name, required, expected)
         if value is not None and (isinstance(value, bool) or not isinstance(value, int)
-                                  or value < 1):
-            raise self.error(name, f"expected an integer >= 1, got {_found(value)}")
+                                  or not 1 <= value <= MAX_JOBS):
+            raise self.error(name, f"expected {expected}, got {_found(value)}")
         return value
 
     def text(self, name: str, required: bool = False, pattern: re.Pattern | None = None,

@@ -17,7 +17,7 @@ from typing import ClassVar
 import numpy as np
 from scipy.stats import qmc
 
-from yadecal.config import ConfigError, _did_you_mean, _found, _suggest
+from yadecal.config import MAX_SEED, MAX_TESTS, ConfigError, _did_you_mean, _found, _suggest
 
 Point = dict[str, float]
 
@@ -109,8 +109,12 @@ KINDS = {cls.kind: cls for cls in (Grid, LatinHypercube, OneAtATime)}
 
 
 def _is_number(value: object) -> bool:
-    return (isinstance(value, int | float) and not isinstance(value, bool)
-            and math.isfinite(value))
+    if not isinstance(value, int | float) or isinstance(value, bool):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an integer beyond any float
+        return False
 
 
 class _Reader:
@@ -149,12 +153,14 @@ class _Reader:
             if not isinstance(values, list) or not values:
                 raise self.error(where, f"expected a non-empty array of numbers, got "
                                         f"{_found(values)}")
+            seen = set()  # linear, as config's distinct normal stresses
             for index, value in enumerate(values):
                 if not _is_number(value):
                     raise self.error(where, f"element {index}: expected a finite number, got "
                                             f"{_found(value)}")
-                if value in values[:index]:
+                if value in seen:
                     raise self.error(where, f"expected distinct values, got {value:g} twice")
+                seen.add(value)
             out[name] = tuple(values)
         return out
 
@@ -171,14 +177,15 @@ class _Reader:
             out[name] = (float(pair[0]), float(pair[1]))
         return out
 
-    def integer(self, table: dict, name: str, lowest: int, default: int | None) -> int:
+    def integer(self, table: dict, name: str, lowest: int, highest: int,
+                default: int | None) -> int:
         value = table.get(name, default)
+        expected = f"an integer >= {lowest} and <= {highest}"
         if value is None:
-            raise self.error(f"design.{name}", f"missing required key; expected an integer "
-                                               f">= {lowest}")
-        if isinstance(value, bool) or not isinstance(value, int) or value < lowest:
-            raise self.error(f"design.{name}", f"expected an integer >= {lowest}, got "
-                                               f"{_found(value)}")
+            raise self.error(f"design.{name}", f"missing required key; expected {expected}")
+        if (isinstance(value, bool) or not isinstance(value, int)
+                or not lowest <= value <= highest):
+            raise self.error(f"design.{name}", f"expected {expected}, got {_found(value)}")
         return value
 
 
@@ -207,12 +214,15 @@ def parse_design(table: object, source: str, numeric: Mapping[str, float | int |
     if cls.table not in table:
         raise reader.error(key, f"missing required table [{key}] for kind '{kind}'")
     if cls is Grid:
-        return Grid(reader.values(table[cls.table], key))
+        values = reader.values(table[cls.table], key)
+        if (n := math.prod(map(len, values.values()))) > MAX_TESTS:  # each a failure line
+            raise reader.error(key, f"{n} grid points, more than {MAX_TESTS}; use fewer values")
+        return Grid(values)
     if cls is LatinHypercube:
         bounds = reader.bounds(table[cls.table], key)
         integers = frozenset(name for name in bounds if isinstance(numeric[name], int))
-        return LatinHypercube(bounds, reader.integer(table, "n", 1, None),
-                              reader.integer(table, "seed", 0, 0), integers)
+        return LatinHypercube(bounds, reader.integer(table, "n", 1, MAX_TESTS, None),
+                              reader.integer(table, "seed", 0, MAX_SEED, 0), integers)
     levels = reader.values(table[cls.table], key)
     for name in levels:
         if numeric[name] is None:
