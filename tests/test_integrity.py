@@ -19,7 +19,7 @@ import pytest
 from tests.conftest import tiny_config
 from yadecal import engine as engine_module
 from yadecal.engine import EngineError, find_engine
-from yadecal.runner import ShearTest, _first_cause, run_test
+from yadecal.runner import ShearTest, _first_cause, run_test, sample_script
 from yadecal.scripts import Protocol
 from yadecal.store import RunStore, write_atomic
 
@@ -169,3 +169,16 @@ def test_kill_all_turns_a_run_into_an_interruption(tmp_path):
     with pytest.raises(engine_module.Interrupted):
         engine_module.run_script(stand_in, script, threads=1, timeout_s=30)
     timer.join()
+
+
+def test_a_retry_after_a_failed_shear_reuses_the_prepared_sample():
+    """Only the consolidation and shear get the smaller timestep: pouring the same sample
+    again at 1/16 of the timestep would cost 16x the preparation for nothing."""
+    test = ShearTest(tiny_config(), 1e9, seed=1)
+    retry = test.retried("smaller_timestep", keep_sample=True).retried(
+        "smaller_timestep", keep_sample=True)
+    assert retry.config.shear.timestep_safety == pytest.approx(
+        test.config.shear.timestep_safety / 16)
+    assert sample_script(retry) == sample_script(test)
+    fresh = test.retried("smaller_timestep", keep_sample=False)
+    assert sample_script(fresh) != sample_script(test)

@@ -38,23 +38,35 @@ class ShearTest:
     normal_stress: float
     seed: int
     shared_sample: bool = True
+    # A retry after a failure in the test itself keeps the sample prepared at this timestep
+    # safety instead of pouring a new one at the smaller timestep (16x the steps at 1/16).
+    preparation_timestep_safety: float | None = None
 
     @property
     def label(self) -> str:
         return f"sigma={self.normal_stress:g} Pa seed={self.seed}"
 
-    def retried(self, change: str) -> ShearTest:
-        """The next attempt: a smaller timestep (and more time), or another seed."""
+    def retried(self, change: str, keep_sample: bool) -> ShearTest:
+        """The next attempt: a smaller timestep (and more time), or another seed.
+
+        `keep_sample`: the shared sample was prepared fine, so the smaller timestep is for
+        the consolidation and shear only."""
         if change == "another_seed":
             return dataclasses.replace(self, seed=self.seed + checks.RESEED_OFFSET)
         config = self.config
+        kept = self.preparation_timestep_safety or config.shear.timestep_safety
+        preparation = kept if keep_sample and self.shared_sample else None
         shear = dataclasses.replace(
             config.shear, timestep_safety=config.shear.timestep_safety * checks.TIMESTEP_FACTOR
         )
         yade = dataclasses.replace(
             config.yade, timeout_s=config.yade.timeout_s / checks.TIMESTEP_FACTOR
         )
-        return dataclasses.replace(self, config=dataclasses.replace(config, shear=shear, yade=yade))
+        return dataclasses.replace(
+            self,
+            config=dataclasses.replace(config, shear=shear, yade=yade),
+            preparation_timestep_safety=preparation,
+        )
 
 
 @dataclass(frozen=True)
@@ -94,6 +106,11 @@ def sample_script(test: ShearTest) -> str:
         shear_cohesion=0.0,
         friction_deg=preparation_friction_deg(test.config),
     )
+    if test.preparation_timestep_safety is not None:
+        shear = dataclasses.replace(
+            config.shear, timestep_safety=test.preparation_timestep_safety
+        )
+        config = dataclasses.replace(config, shear=shear)
     return render_shear_script(
         config, normal_stress=0.0, seed=test.seed, mode="prepare", sample_file=SAMPLE_FILE
     )
@@ -148,7 +165,7 @@ def run_test(
                 break
             _archive(run_dir, len(attempts))
             attempts[-1]["stderr_file"] = f"attempt-{len(attempts)}/{result['stderr_file']}"
-            attempt = attempt.retried(change)
+            attempt = attempt.retried(change, keep_sample="sample_failure" not in result)
             rendered = _keys(attempt, engine)
         result |= _first_cause(attempts) | {
             "attempts": attempts,
@@ -252,6 +269,7 @@ def _ensure_sample(
     if found["status"] == "ok":
         return None
     return found | {
+        "sample_failure": True,
         "failure_message": f"sample preparation failed: {found['failure_message']}",
         "stderr_file": f"../../samples/{sample_key}/stderr.txt",
     }
