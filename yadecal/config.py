@@ -261,7 +261,17 @@ class MaterialSection:
 
 @dataclass(frozen=True, kw_only=True)
 class WallsSection:
+    """Particle-wall friction (degrees): friction_deg for every wall, unless overridden."""
+
     friction_deg: float = _key(_ANGLE, 0.0)
+    lid_friction_deg: float | None = _key(_ANGLE, None)  # None = friction_deg
+    floor_friction_deg: float | None = _key(_ANGLE, None)
+    side_friction_deg: float | None = _key(_ANGLE, None)  # end walls, side walls, lips
+
+    def friction(self, wall: str) -> float:
+        """The friction angle of the "lid", "floor" or "side" walls, degrees."""
+        value = getattr(self, f"{wall}_friction_deg")
+        return self.friction_deg if value is None else value
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -277,6 +287,8 @@ class ShearSection:
     # Friction while the sample is poured and settled; None = material.friction_deg. Fixed,
     # every friction value is compared on the same packings (common random numbers).
     preparation_friction_deg: float | None = _key(_ANGLE, None)
+    # Consolidation ends when YADE's unbalanced force is below this (and the stress is held).
+    consolidation_unbalanced: float = _key(_Number(0, 1, lo_open=True, hi_open=True), 0.02)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -15,6 +15,7 @@ import jinja2
 
 from yadecal import __version__
 from yadecal.config import Config
+from yadecal.geometry import GAP_PER_MIN_RADIUS
 
 SHEAR_TEMPLATE = "shear_box.py.j2"
 REFERENCE_TIMESTEP_SAFETY = 0.5  # the default shear.timestep_safety; budgets are set for it
@@ -28,7 +29,7 @@ class Protocol:
     settle_energy_ratio: float = 1e-3
     settle_max_steps: int = 400_000
     consolidate_rel_tol: float = 0.02
-    consolidate_unbalanced: float = 0.05
+    consolidate_unbalanced: float = 0.02
     consolidate_max_steps: int = 300_000
     cloud_packing: float = 0.3
     min_cloud_packing: float = 0.18
@@ -47,6 +48,7 @@ class Protocol:
         velocity = config.shear.velocity
         steps = REFERENCE_TIMESTEP_SAFETY / config.shear.timestep_safety
         return cls(
+            consolidate_unbalanced=config.shear.consolidation_unbalanced,
             consolidate_max_speed=10.0 * velocity,
             shear_max_speed=10.0 * velocity,
             settle_max_steps=math.ceil(cls.settle_max_steps * steps),
@@ -122,7 +124,10 @@ def render_shear_script(
             material=config.material,
             friction_rad=math.radians(config.material.friction_deg),
             preparation_friction_rad=math.radians(preparation_friction_deg(config)),
-            wall_friction_rad=math.radians(config.walls.friction_deg),
+            lid_friction_rad=math.radians(config.walls.friction("lid")),
+            floor_friction_rad=math.radians(config.walls.friction("floor")),
+            side_friction_rad=math.radians(config.walls.friction("side")),
+            gap_per_min_radius=GAP_PER_MIN_RADIUS,
             normal_stress=float(normal_stress),
             shear=config.shear,
             protocol=protocol,
