@@ -17,6 +17,7 @@ import matplotlib.figure
 import pytest
 
 from tests.conftest import tiny_config
+from yadecal import checks
 from yadecal import engine as engine_module
 from yadecal.engine import EngineError, find_engine
 from yadecal.runner import ShearTest, _first_cause, run_test, sample_script
@@ -182,3 +183,8 @@ def test_a_retry_after_a_failed_shear_reuses_the_prepared_sample():
     assert sample_script(retry) == sample_script(test)
     fresh = test.retried("smaller_timestep", keep_sample=False)
     assert sample_script(fresh) != sample_script(test)
+
+
+def test_overload_is_judged_from_the_stress_and_the_stiffness():
+    assert checks.overloaded(1e9, 5e7) is not None
+    assert checks.overloaded(3e4, 5e7) is None  # the tiny scene's largest stress

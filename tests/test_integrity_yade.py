@@ -53,3 +53,12 @@ def test_a_failed_preparation_points_at_its_own_stderr(tmp_path, monkeypatch):
     stderr = (record.run_dir / record.result["stderr_file"]).resolve()
     assert "injected preparation failure" in stderr.read_text()
     assert all(a["wall_time_s"] > 0 for a in record.result["attempts"])
+
+
+def test_an_overload_is_reported_as_an_explosion_without_futile_retries(tmp_path):
+    """1 GPa on particles of young = 5e7: it was exploded, exploded, then not_settled at
+    1/16 of the timestep after minutes, blaming the timestep."""
+    record = run_test(ShearTest(tiny_config(), 1e9, seed=1), RunStore(tmp_path))
+    assert record.result["status"] == "exploded", record.result
+    assert len(record.result["attempts"]) == 1
+    assert "material.young" in record.result["failure_message"]

@@ -172,6 +172,25 @@ ANOTHER_SEED = frozenset({"bad_packing"})
 ENVIRONMENTAL = frozenset({"timeout", "killed", "launcher_error"})
 
 
+# Contact overlap over radius that a normal stress forces, about 4 sigma / E for spheres of
+# radius R carrying sigma (2R)^2 on a contact stiffness E R. Past a few percent the packing
+# is crushed whatever the timestep: retrying with a smaller one only costs time.
+OVERLAP_LIMIT = 0.05
+
+
+def overloaded(normal_stress: float, young: float) -> Failure | None:
+    overlap = 4.0 * normal_stress / young
+    if overlap <= OVERLAP_LIMIT:
+        return None
+    return Failure(
+        "exploded",
+        f"the normal stress {normal_stress:g} Pa presses the particles about {overlap:.0%} of "
+        f"their radius into each other (4 sigma / material.young, limit "
+        f"{OVERLAP_LIMIT:.0%}); a smaller timestep cannot help: lower the normal stress or "
+        "raise material.young",
+    )
+
+
 def retry_change(kind: str) -> str | None:
     if kind in SMALLER_TIMESTEP:
         return "smaller_timestep"

@@ -159,8 +159,12 @@ def run_test(
         attempt = test
         while True:
             result = _attempt(attempt, store, engine, run_dir, rendered)
-            attempts.append(_attempt_summary(attempt, result))
             change = checks.retry_change(result["status"])
+            overload = checks.overloaded(test.normal_stress, test.config.material.young)
+            if result["status"] == "exploded" and overload is not None:
+                result["failure_message"] = f"{result['failure_message']}; {overload.message}"
+                change = None
+            attempts.append(_attempt_summary(attempt, result))
             if result["status"] == "ok" or change is None or len(attempts) > checks.MAX_RETRIES:
                 break
             _archive(run_dir, len(attempts))
@@ -283,6 +287,9 @@ def _base_result(test: ShearTest) -> dict:
         "shared_sample": test.shared_sample,
         **{f"material.{k}": v for k, v in config.to_dict()["material"].items()},
         "walls.friction_deg": config.walls.friction_deg,
+        **{f"walls.{wall}_friction_deg": config.walls.friction(wall)
+           for wall in ("lid", "floor", "side")},
+        "shear.consolidation_unbalanced": config.shear.consolidation_unbalanced,
     }
 
 
@@ -295,6 +302,8 @@ def _assess(test: ShearTest, run: checks.FinishedRun) -> dict:
     failure = checks.first_failure(run)
     if failure is not None:
         return _failure_record(failure, run)
+    from yadecal.analysis import shear_band_thickness, split_box_summary
+
     scene = run.scene
     summary = summarize(run.log, test.normal_stress, test.config.shear.displacement)
     result = summary.to_dict() | {
@@ -305,6 +314,13 @@ def _assess(test: ShearTest, run: checks.FinishedRun) -> dict:
         "critical_timestep_s": scene["critical_timestep_s"],
         "sample_height_m": scene["sample_height_m"],
         "inertial_number": inertial_number(test.config, scene, test.normal_stress),
+        "inertial_number_sample_height": inertial_number(
+            test.config, scene, test.normal_stress, band=False
+        ),
+        "shear_band_thickness_m": shear_band_thickness(scene),
+        "consolidation_unbalanced_force": scene["phases"].get("consolidate_unbalanced"),
+        **split_box_summary(run.log, test.config.shear.displacement),
+        **{k: scene[k] for k in ("nominal_area_m2", "contact_friction_deg") if k in scene},
         "phases": scene["phases"],
         "status": "ok",
     }
@@ -330,7 +346,12 @@ def quasi_static_warning(config: Config, results: list[dict]) -> str | None:
     )
 
 
-def inertial_number(config: Config, scene: dict, normal_stress: float) -> float:
-    """I = shear rate * mean diameter * sqrt(density / sigma), the rate over the sample height."""
-    rate = config.shear.velocity / scene["sample_height_m"]
+def inertial_number(config: Config, scene: dict, normal_stress: float, band: bool = True) -> float:
+    """I = shear rate * mean diameter * sqrt(density / sigma). The rate is the velocity over
+    the shear band's thickness (the strain concentrates there); band=False spreads it over
+    the whole sample height, which understates I."""
+    from yadecal.analysis import shear_band_thickness
+
+    thickness = shear_band_thickness(scene) if band else scene["sample_height_m"]
+    rate = config.shear.velocity / thickness
     return rate * scene["mean_diameter_m"] * math.sqrt(config.particles.density / normal_stress)
