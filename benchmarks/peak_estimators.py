@@ -1,0 +1,113 @@
+"""Which peak estimator has the smallest test-to-test spread (issue 14, item 7).
+
+Repeats (different packing seeds) at each normal stress of one parameter point: every
+estimator of yadecal/peak.py is applied to the same force logs, and its spread across seeds
+is compared. The spread is the pooled relative standard deviation (sd / mean at each normal
+stress, pooled over the stresses), with a 90% bootstrap interval over seeds, and the
+standard error of phi of the failure line fitted to every test.
+
+    python benchmarks/peak_estimators.py --from DIR   # a `yadecal shear` output with repeats
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import benchlib
+import numpy as np
+
+from yadecal.analysis import read_force_log
+from yadecal.fitting import fit_failure_line
+from yadecal.peak import ESTIMATORS
+from yadecal.store import read_json
+
+NAME = "peak_estimators"
+BOOTSTRAP = 2000
+
+
+def tests_of(directory: Path) -> list[dict]:
+    """Every successful test below DIR/runs/tests with its force log and mean diameter."""
+    tests = []
+    for path in sorted(directory.glob("runs/tests/*/result.json")):
+        result = read_json(path)
+        if result.get("status") != "ok":
+            continue
+        scene = json.loads((path.parent / "scene.json").read_text())
+        log = read_force_log(path.parent / "force_log.csv")
+        tests.append({"result": result, "log": log, "diameter": scene["mean_diameter_m"]})
+    return tests
+
+
+def estimates(tests: list[dict]) -> dict[str, list[tuple[float, int, float]]]:
+    """(sigma, seed, strength) of every test, per estimator."""
+    found: dict[str, list[tuple[float, int, float]]] = {name: [] for name in ESTIMATORS}
+    for test in tests:
+        log, result = test["log"], test["result"]
+        columns = [log[c].to_numpy(dtype=float) for c in (
+            "shear_displacement_m", "shear_stress_pa", "normal_stress_pa")]
+        sigma = result["normal_stress_pa"]
+        for name, estimator in ESTIMATORS.items():
+            strength, _ = estimator(*columns, sigma, test["diameter"])
+            found[name].append((sigma, result["seed"], strength))
+    return found
+
+
+def pooled_relative_sd(rows: list[tuple[float, int, float]]) -> float:
+    groups: dict[float, list[float]] = {}
+    for sigma, _, strength in rows:
+        groups.setdefault(sigma, []).append(strength)
+    variances = [np.var(v, ddof=1) / np.mean(v) ** 2 for v in groups.values() if len(v) > 1]
+    return float(np.sqrt(np.mean(variances)))
+
+
+def bootstrap_interval(rows, rng) -> tuple[float, float]:
+    """Resample the seeds within each normal stress."""
+    groups: dict[float, list] = {}
+    for row in rows:
+        groups.setdefault(row[0], []).append(row)
+    values = []
+    for _ in range(BOOTSTRAP):
+        sample = [g[i] for g in groups.values() for i in rng.integers(0, len(g), len(g))]
+        values.append(pooled_relative_sd(sample))
+    return float(np.percentile(values, 5)), float(np.percentile(values, 95))
+
+
+def main() -> None:
+    p = benchlib.parser(__doc__.split("\n")[0])
+    p.add_argument("--from", dest="source", type=Path, required=True,
+                   help="a `yadecal shear` output directory whose line has repeats")
+    args = p.parse_args()
+    info = benchlib.machine()
+    report = benchlib.Report(NAME, "Peak estimators: test-to-test spread on repeats", args, info)
+    tests = tests_of(args.source)
+    if len(tests) < 4:
+        raise SystemExit(f"{args.source}: need at least 4 successful tests, found {len(tests)}")
+    rng = np.random.default_rng(1)
+    rows = []
+    for name, found in estimates(tests).items():
+        sigma = np.array([r[0] for r in found])
+        tau = np.array([r[2] for r in found])
+        fit = fit_failure_line(sigma, tau)
+        lo, hi = bootstrap_interval(found, rng)
+        rows.append({
+            "estimator": name,
+            "pooled_relative_sd": pooled_relative_sd(found),
+            "relative_sd_90ci": f"[{lo:.3f}, {hi:.3f}]",
+            "phi_deg": fit.phi_deg,
+            "phi_se_deg": fit.phi_se_deg,
+            "c_pa": fit.c_pa,
+            "c_se_pa": fit.c_se_pa,
+        })
+    stresses = sorted({t["result"]["normal_stress_pa"] for t in tests})
+    report.add("Source", f"{len(tests)} successful tests from {args.source}, normal stresses "
+                         f"{stresses} Pa")
+    report.add("Spread per estimator", benchlib.table(rows))
+    best = min(rows, key=lambda r: r["pooled_relative_sd"])
+    report.add("Smallest spread", f"{best['estimator']}: pooled relative sd "
+                                  f"{best['pooled_relative_sd']:.3f} {best['relative_sd_90ci']}")
+    report.save({"source": str(args.source), "n_tests": len(tests), "rows": rows})
+
+
+if __name__ == "__main__":
+    main()
