@@ -2,7 +2,10 @@
 
 import importlib
 import json
+import math
+import struct
 import tomllib
+import zlib
 from collections import Counter
 from dataclasses import dataclass
 
@@ -15,17 +18,16 @@ from yadecal import calibration_run
 from yadecal.calibrate import (
     COHESION_PARAMETERS,
     CalibrationError,
-    Measurement,
     Parameter,
     Problem,
     Status,
     Target,
     calibrate,
-    sensitivity,
 )
 from yadecal.calibration_plots import plot_convergence
 from yadecal.calibration_run import journal_fingerprint
 from yadecal.config import parse_config
+from yadecal.fitting import fit_failure_line
 from yadecal.journal import Journal
 
 BOUNDS = {"friction_deg": (10.0, 50.0), "rolling_eta": (0.0, 1.0), "cohesion": (0.0, 2000.0)}
@@ -38,41 +40,53 @@ STARTS = [
 ]
 
 
+STRESSES = (1e3, 2e3, 3e3, 4e3)
+
+
 @dataclass
 class LineDouble:
-    """Stands in for the lead's LineResult: the fitted failure line plus its record."""
+    """Stands in for calibration_run.LineEvaluation: the fitted line and its tests."""
 
     phi_deg: float
     c_pa: float
     phi_se_deg: float
     c_se_pa: float
     n_tests: int
+    tests: list
 
     def to_dict(self):
-        return {"normal_stresses_pa": np.array([1e3, 2e3, 4e3]), "phi_deg": np.float64(-1.0)}
+        return {
+            "normal_stresses_pa": np.array(STRESSES), "phi_deg": np.float64(-1.0),
+            "tests": self.tests,
+        }
+
+
+def _noise_seed(*numbers) -> list[int]:
+    """An rng seed from floats: a test's noise depends on its point, seed and stress only, so
+    a resumed or reordered run sees the same numbers."""
+    return [zlib.crc32(struct.pack(f"{len(numbers)}d", *numbers))]
 
 
 class AnalyticShearDouble:
     """TEST DOUBLE for the YADE evaluation: closed-form phi, c of the micro-parameters.
 
     Linear: phi = 12 + 0.8 friction_deg + 3 rolling_eta, c = 0.9 cohesion + 20 friction_deg.
-    It records every point it is asked for, to check bounds, counts and journal replay.
+    Each line has `repeats` tests at each of STRESSES, tau = tan(phi) sigma + c plus noise of
+    standard deviation noise_pa + noise_rel * sigma; replicate r uses the r-th next block of
+    seeds.  It records every point it is asked for, to check bounds, counts and journal replay.
     """
 
     def __init__(
-        self,
-        nonlinear=False,
-        phi_per_cohesion=0.0,
-        noise=(0.0, 0.0),
-        se=(0.05, 2.0),
-        seed=0,
-        n_tests=16,
+        self, nonlinear=False, phi_per_cohesion=0.0, noise_pa=0.0, noise_rel=0.0, seed=0,
+        repeats=4, stresses=STRESSES,
     ):
         self.nonlinear, self.phi_per_cohesion = nonlinear, phi_per_cohesion
-        self.noise, self.se, self.n_tests = noise, se, n_tests
-        self.rng = np.random.default_rng(seed)
+        self.noise_pa, self.noise_rel, self.seed = noise_pa, noise_rel, seed
+        self.repeats, self.stresses = repeats, stresses
+        self.n_tests = repeats * len(stresses)
         self.points = []
         self.batches = []
+        self.replicates = []
 
     def response(self, p):
         f, eta, coh = p["friction_deg"], p.get("rolling_eta", 0.0), p.get("cohesion", 0.0)
@@ -83,15 +97,33 @@ class AnalyticShearDouble:
             c += 0.9 * coh * 0.005 * (f - 30)
         return phi, c
 
-    def __call__(self, points):
+    def line(self, p, replicate=0):
+        phi, c = self.response(p)
+        tests = []
+        for sigma in self.stresses:
+            for repeat in range(self.repeats):
+                seed = 1 + replicate * self.repeats + repeat
+                rng = np.random.default_rng(
+                    _noise_seed(self.seed, seed, sigma, *sorted(p.values()))
+                )
+                sd = self.noise_pa + self.noise_rel * sigma
+                tau = math.tan(math.radians(phi)) * sigma + c + sd * rng.standard_normal()
+                tests.append({
+                    "normal_stress_pa": sigma, "seed": seed, "status": "ok",
+                    "peak_shear_stress_pa": tau, "residual_shear_stress_pa": 0.8 * tau,
+                })
+        fit = fit_failure_line([t["normal_stress_pa"] for t in tests],
+                               [t["peak_shear_stress_pa"] for t in tests])
+        return LineDouble(fit.phi_deg, fit.c_pa, fit.phi_se_deg, fit.c_se_pa, len(tests), tests)
+
+    def __call__(self, points, replicates=None):
+        replicates = replicates or [0] * len(points)
         self.batches.append([dict(p) for p in points])
         results = []
-        for p in points:
+        for p, replicate in zip(points, replicates, strict=True):
             self.points.append(dict(p))
-            phi, c = self.response(p)
-            phi += self.noise[0] * self.rng.standard_normal()
-            c += self.noise[1] * self.rng.standard_normal()
-            results.append(LineDouble(phi, c, self.se[0], self.se[1], self.n_tests))
+            self.replicates.append(replicate)
+            results.append(self.line(p, replicate))
         return results
 
 
@@ -146,9 +178,9 @@ def test_converges_from_several_starts_within_bounds(method, nonlinear, start):
 
 
 def test_linear_two_parameter_model_needs_few_evaluations():
-    # Gauss-Newton is exact on a linear model: start, 2 sensitivity points in one batch, then one
-    # step lands on the target (the target lies inside the 0.5 trust box).  Staged needs one step
-    # for phi (friction) and one for c (cohesion; friction is then fixed, so c is linear in it).
+    # Gauss-Newton is nearly exact on a linear model: start, 2 perturbations in one batch, then
+    # one step lands on the target (the model is linear in tan(phi), the double in phi).
+    # Staged needs one step for phi (friction) and one for c (cohesion; friction is then fixed).
     names = ("friction_deg", "cohesion")
     start = {"friction_deg": 25.0, "cohesion": 500.0}
     for method, bound in (("joint", 4), ("staged", 5)):
@@ -163,7 +195,7 @@ def test_linear_two_parameter_model_needs_few_evaluations():
 
 def test_perturbations_point_toward_the_target_and_a_better_one_is_continued_from():
     # start 2: phi (friction 45 deg) and c (cohesion 1800) are both above the target, so both
-    # perturbations go down; the friction one lands closer and the step leaves from it
+    # perturbations go down; the cohesion one lands closer and the step leaves from it
     names = ("friction_deg", "cohesion")
     problem = make_problem(STARTS[1], names, method="joint")
     double = AnalyticShearDouble()
@@ -172,8 +204,8 @@ def test_perturbations_point_toward_the_target_and_a_better_one_is_continued_fro
     start, perturbed = double.batches[0][0], double.batches[1]
     assert perturbed[0]["friction_deg"] < start["friction_deg"]
     assert perturbed[1]["cohesion"] < start["cohesion"]
-    sensitivity_rows = [row for row in outcome.iterations if row["kind"] == "sensitivity"]
-    adopted = [row for row in sensitivity_rows if row["accepted"]]
+    perturbation_rows = [row for row in outcome.iterations if row["kind"] == "perturbation"]
+    adopted = [row for row in perturbation_rows if row["accepted"]]
     assert len(adopted) == 1
     assert adopted[0]["error"] == min(row["error"] for row in outcome.iterations[:3])
 
@@ -196,7 +228,8 @@ def test_underdetermined_stage_takes_the_smallest_scaled_change():
     assert outcome.iterations[4]["kind"] == "step"
     moved = {name: step[name] - origin[name] for name in origin}
     ratio = moved["rolling_eta"] / moved["friction_deg"]
-    assert ratio == pytest.approx(3.0 * 1.0 / (0.8 * 40.0))
+    # the model is linear in tan(phi), so its columns are secants of tan(phi): 5% from phi's
+    assert ratio == pytest.approx(3.0 * 1.0 / (0.8 * 40.0), rel=0.05)
 
 
 def test_staged_keeps_friction_fixed_while_matching_c_and_returns_to_phi_if_it_drifts():
@@ -227,18 +260,19 @@ def test_staged_without_cohesion_parameter_falls_back_to_joint():
 
 @pytest.mark.parametrize("seed", range(5))
 def test_noise_floor_when_tolerance_is_below_the_noise(seed):
-    noise = (0.4, 15.0)
+    # 25 Pa per test: a 16-test line has standard errors of about 0.2 deg and 15 Pa
     problem = make_problem(STARTS[0], tol=(0.02, 1.0), max_simulations=10_000)
-    double = AnalyticShearDouble(noise=noise, se=noise, seed=seed)
+    double = AnalyticShearDouble(noise_pa=25.0, seed=seed)
     outcome = calibrate(problem, double)
     assert outcome.status is Status.NOISE_FLOOR, outcome.message
     assert outcome.exit_code == 3
     assert "within 2 standard errors" in outcome.message and "repeats" in outcome.message
-    assert any(it["kind"] == "step" and not it["accepted"] for it in outcome.iterations)
+    assert "more than the" in outcome.message  # the precision the budget cannot buy
+    assert outcome.n_simulations < 1000  # it stops when it knows, not when the budget is spent
 
 
 def test_noise_floor_when_small_steps_stop_helping():
-    # a rough response (the stand-in for micro-structure noise) with understated standard errors
+    # a rough response: a deterministic stand-in for micro-structure noise
     class Rough(AnalyticShearDouble):
         def response(self, p):
             phi, c = super().response(p)
@@ -246,11 +280,12 @@ def test_noise_floor_when_small_steps_stop_helping():
 
     problem = make_problem(STARTS[0], ("friction_deg", "cohesion"), tol=(0.01, 0.5))
     problem = Problem(problem.parameters, problem.target, max_simulations=10_000)
-    rough = Rough(se=(1e-3, 1e-2))
+    rough = Rough()
     outcome = calibrate(problem, rough)
     assert outcome.status is Status.NOISE_FLOOR, outcome.message
-    assert "no longer reduce" in outcome.message
-    assert_no_repeats(rough.points)  # a failed step shrinks the next one, it is not repeated
+    assert "no longer reduce" in outcome.message or "within 2 standard errors" in outcome.message
+    steps = [it["parameters"] for it in outcome.iterations if it["kind"] == "step"]
+    assert_no_repeats(steps)  # a failed step shrinks the next one, it is not repeated
 
 
 @pytest.mark.parametrize("method", ["staged", "joint"])
@@ -269,8 +304,8 @@ def test_blocked_when_target_phi_needs_friction_beyond_a_bound(method, phi, side
     assert f"the target phi needs {word}" in outcome.message
     assert outcome.parameters["friction_deg"] == value
     assert_within_bounds(double.points)
-    # the verdict rests on a Jacobian measured at the bound, not on a Broyden estimate
-    assert outcome.iterations[-1]["kind"] == "remeasure"
+    # the verdict rests on a line measured at the bound
+    assert outcome.parameters in [it["parameters"] for it in outcome.iterations]
 
 
 def test_blocked_when_target_is_unreachable_inside_the_bounds():
@@ -319,46 +354,51 @@ def test_parameter_without_effect_is_reported_and_never_stepped():
     assert np.isnan(outcome.parameter_se["damping"])
 
 
-def test_jacobian_and_propagated_parameter_uncertainty():
+def test_jacobian_and_parameter_intervals_come_from_the_model():
     names = ("friction_deg", "cohesion")
-    problem = make_problem(STARTS[0], names, method="joint")
-    outcome = calibrate(problem, AnalyticShearDouble(se=(0.2, 5.0)))
-    expected = np.array([[0.8, 0.0], [20.0, 0.9]])
+    truth = {"friction_deg": 32.0, "cohesion": 800.0}
+    problem = make_problem(STARTS[0], names, truth=truth, method="joint")
+    outcome = calibrate(problem, AnalyticShearDouble(noise_pa=25.0, seed=3))
+    assert_converged(outcome, problem)
     assert outcome.jacobian_rows == ["phi_deg", "c_pa"]
     assert outcome.jacobian_columns == list(names)
-    np.testing.assert_allclose(outcome.jacobian, expected, atol=1e-9)
-    inverse = np.linalg.inv(expected)
-    se = np.sqrt(np.diag(inverse @ np.diag([0.2**2, 5.0**2]) @ inverse.T))
-    np.testing.assert_allclose([outcome.parameter_se[n] for n in names], se, rtol=1e-9)
+    # dphi/dfriction is a secant of tan(phi) over the lines near the end: within 20%
+    error = np.abs(np.array(outcome.jacobian) - [[0.8, 0.0], [20.0, 0.9]])
+    assert np.all(error < [[0.16, 2e-3], [4.0, 0.1]]), outcome.jacobian
+    report = outcome.identification.to_dict()["parameters"]
+    for name in names:
+        low, high = report[name]["interval"]
+        assert report[name]["identified"], report[name]
+        assert low < truth[name] < high, (name, low, high)
+        assert 0 < outcome.parameter_se[name] < (high - low)
 
 
-def test_broyden_update_reproduces_the_last_accepted_step():
+def test_every_test_measured_feeds_one_model():
     problem = make_problem(STARTS[2], method="joint", nonlinear=True)
     outcome = calibrate(problem, AnalyticShearDouble(nonlinear=True))
     assert_converged(outcome, problem)
-    path = [it for it in outcome.iterations if it["kind"] == "start" or it["accepted"]]
-    assert len(path) >= 3 and outcome.iterations[-1] is path[-1]
-    before, after = path[-2], path[-1]
-    step = [after["parameters"][n] - before["parameters"][n] for n in outcome.jacobian_columns]
-    change = [after["phi_deg"] - before["phi_deg"], after["c_pa"] - before["c_pa"]]
-    np.testing.assert_allclose(np.array(outcome.jacobian) @ step, change, rtol=1e-9, atol=1e-9)
+    assert outcome.model["n_tests"] == outcome.n_simulations == 16 * len(outcome.iterations)
+    assert 0 < outcome.model["effective_tests"] <= outcome.model["n_tests"]
 
 
-def test_sensitivity_steps_inward_at_a_bound_in_one_batch():
+def test_perturbations_step_inward_at_a_bound_in_one_batch():
     problem = make_problem(STARTS[3], method="joint")
     double = AnalyticShearDouble()
-    (base,) = [Measurement.of(result) for result in double([STARTS[3]])]
-    study = sensitivity(problem, double, STARTS[3], base)
-    assert len(double.batches) == 2 and len(double.batches[1]) == 3
-    assert [p[n] for p, n in zip(study.points, study.names, strict=True)] == [44.0, 0.85, 1700.0]
-    np.testing.assert_allclose(study.jacobian, [[0.8, 3.0, 0.0], [20.0, 0.0, 0.9]], atol=1e-9)
-    assert study.measurable == (True, True, True)
+    calibrate(problem, double)
+    assert len(double.batches[0]) == 1 and len(double.batches[1]) == 3
+    assert double.batches[1] == [
+        {**STARTS[3], "friction_deg": 44.0}, {**STARTS[3], "rolling_eta": 0.85},
+        {**STARTS[3], "cohesion": 1700.0},
+    ]
 
 
 def test_unfittable_start_point_raises():
     class Failing(AnalyticShearDouble):
-        def response(self, p):
-            return float("nan"), float("nan")
+        def line(self, p, replicate=0):
+            tests = [{"normal_stress_pa": sigma, "seed": 1, "status": "crashed",
+                      "peak_shear_stress_pa": None, "residual_shear_stress_pa": None}
+                     for sigma in self.stresses]
+            return LineDouble(math.nan, math.nan, math.nan, math.nan, len(tests), tests)
 
     with pytest.raises(CalibrationError):
         calibrate(make_problem(STARTS[0]), Failing())
@@ -399,7 +439,8 @@ def test_journal_stores_the_extras_of_the_evaluation_result(tmp_path):
     journal = Journal(tmp_path / "j.jsonl")
     calibrate(make_problem(STARTS[0]), AnalyticShearDouble(), journal)
     result = journal.records[0]["result"]
-    assert result["normal_stresses_pa"] == [1e3, 2e3, 4e3]
+    assert result["normal_stresses_pa"] == list(STRESSES)
+    assert len(result["tests"]) == 16 and result["tests"][0]["status"] == "ok"
     assert result["phi_deg"] != -1.0  # the calibrator's own fields win over extras
     assert set(result) >= {"phi_deg", "c_pa", "phi_se_deg", "c_se_pa", "n_tests"}
 
@@ -409,7 +450,7 @@ class TimedOutLineDouble(LineDouble):
     """A line one of whose tests timed out: its evaluation says it must not be replayed."""
 
     def to_dict(self):
-        return {"replayable": False}
+        return {**super().to_dict(), "replayable": False}
 
 
 def test_a_line_with_a_timed_out_test_is_measured_again_on_resume(tmp_path):
@@ -468,7 +509,7 @@ class ConfiguredShearDouble(AnalyticShearDouble):
     """
 
     def __init__(self, config, store, executor):
-        super().__init__(n_tests=len(config.shear.normal_stresses) * config.shear.repeats)
+        super().__init__(repeats=config.shear.repeats, stresses=config.shear.normal_stresses)
         self.scale = config.material.young / 5e7
         self.failures = Counter()  # failed shear tests: the double has none
 

@@ -1,9 +1,22 @@
 """Calibrate DEM micro-parameters so the simulated failure line matches the measured one.
 
-A failure-line evaluation costs minutes of YADE, so this is a trust-region Gauss-Newton method on a
-finite-difference Jacobian that is kept up to date with Broyden updates and re-measured only when a
-step fails.  It works in scaled parameters u = (p - min) / (max - min) and in tolerance-scaled
-residuals, and it stops with an explicit reason: converged, noise floor, budget or a blocking bound.
+A failure line of an affordable scene is noisier than the effect being measured, so no decision
+here rests on two lines compared alone.  Every shear test measured so far (every point, seed and
+normal stress) feeds one local model, tau = a(u) + b(u) * sigma with a, b linear in the scaled
+parameters u near the best point (calibration_model); phi, c, the Jacobian and their
+uncertainties come from it.  Each iteration then decides, in this order:
+
+- converged when the model's (phi, c) at the best point are within tolerance;
+- when the remaining error is within the model's noise: more seeds at the best point, or
+  NOISE_FLOOR when the budget cannot buy the precision the tolerance needs;
+- a parameter the model does not see yet is perturbed toward the target; one whose effect it
+  cannot tell from the noise gets the line that shrinks that uncertainty most (a larger
+  perturbation or another block of seeds); it is set aside only once its effect over its whole
+  range is confidently below half a tolerance, never on one noisy pair;
+- a bounded trust-region Gauss-Newton step on the model's Jacobian of the parameters whose
+  effect is known, in the same batch.
+
+The calibrator is deterministic, so with a journal a resumed run replays the same path.
 """
 
 from __future__ import annotations
@@ -17,70 +30,47 @@ from typing import Any
 import numpy as np
 from scipy.optimize import lsq_linear
 
+from yadecal.calibration_model import LOCALITY, LocalFit, fit_local_model
+from yadecal.calibration_problem import (
+    COHESION_PARAMETERS,
+    METHODS,
+    Parameter,
+    Problem,
+    Target,
+    default_scale,
+)
+from yadecal.identification import Identification, identify
 from yadecal.journal import Journal
 
-COHESION_PARAMETERS = frozenset({"normal_cohesion", "shear_cohesion", "cohesion"})
-METHODS = ("staged", "joint")
+__all__ = [
+    "COHESION_PARAMETERS", "METHODS", "CalibrationError", "Measurement", "Outcome", "Parameter",
+    "Problem", "Status", "Target", "calibrate", "default_scale",
+]
 
-PERTURBATION = 0.15  # sensitivity step in u: large against the noise of a fitted failure line
+PERTURBATION = 0.15  # first perturbation in u, before the model has seen the parameter
+MAX_PERTURBATION = 0.5  # a larger one would no longer be local
 TRUST_RADIUS = 0.5  # largest step of any scaled parameter
 MIN_TRUST_RADIUS = TRUST_RADIUS / 32  # steps below ~1.5 % of a range drown in the noise
 NOISE_SIGMAS = 2.0  # differences within this many standard errors are noise
+NEGLIGIBLE_EFFECT = 0.5  # tolerances over a whole range: an effect confidently below is set aside
 NEGLIGIBLE = 1e-3  # a step predicted to reduce the error by less than this fraction is useless
+BLOCKING = 0.1  # when steps keep failing and the model's best gains less than this: blocked
+MAX_REPLICATES_PER_BATCH = 4  # lines of new seeds at the best point in one batch
+NEAR = 2 * LOCALITY  # lines within this scaled distance count as near (weight above exp(-2))
 AT_BOUND = 1e-9  # scaled distance that counts as sitting on a bound
+REPLICATE = "replicate"  # journal key of a line measured with another block of seeds
 
 MACROS = ("phi", "c")
+UNITS = ("deg", "Pa")
 PHI, C = 0, 1
 
-Evaluate = Callable[[list[dict[str, float]]], Sequence[Any]]
+Evaluate = Callable[..., Sequence[Any]]
+"""evaluate(points) measures the config's own line at each point; evaluate(points, replicates)
+measures replicate r >= 1 with the r-th next block of seeds (shear.seed + r * repeats, ...)."""
 
 
 def _quiet(_message: str) -> None:
     """Default log: discard."""
-
-
-@dataclass(frozen=True)
-class Parameter:
-    name: str
-    start: float
-    min: float
-    max: float
-
-    def __post_init__(self):
-        if not self.min < self.max:
-            raise ValueError(f"{self.name}: min {self.min} must be below max {self.max}")
-        if not self.min <= self.start <= self.max:
-            raise ValueError(f"{self.name}: start {self.start} is outside [{self.min}, {self.max}]")
-
-
-@dataclass(frozen=True)
-class Target:
-    phi_deg: float
-    c_pa: float
-    phi_tol_deg: float
-    c_tol_pa: float
-
-    def __post_init__(self):
-        if not (self.phi_tol_deg > 0 and self.c_tol_pa > 0):
-            raise ValueError("tolerances must be positive")
-
-
-@dataclass(frozen=True)
-class Problem:
-    parameters: tuple[Parameter, ...]
-    target: Target
-    method: str = "staged"
-    max_simulations: int = 300
-    tests_per_line: int = 16
-
-    def __post_init__(self):
-        names = [p.name for p in self.parameters]
-        if not names or len(set(names)) != len(names):
-            raise ValueError(f"parameter names must be present and unique: {names}")
-        if self.method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}, not {self.method!r}")
-        if self.tests_per_line < 1:
-            raise ValueError("tests_per_line must be at least 1")
 
 
 class Status(enum.Enum):
@@ -113,35 +103,55 @@ class Status(enum.Enum):
 
 @dataclass(frozen=True)
 class Measurement:
-    """What the calibrator uses of a failure-line evaluation, and what the journal replays."""
+    """What the calibrator uses of a failure-line evaluation, and what the journal replays.
+
+    `tests` holds one dict per shear test (normal_stress_pa, seed, status and the peak and
+    residual shear stresses): the model is fitted to them, not to the line.
+    """
 
     phi_deg: float
     c_pa: float
     phi_se_deg: float
     c_se_pa: float
     n_tests: int
+    tests: tuple[dict, ...] = ()
 
     @classmethod
     def of(cls, result) -> Measurement:
-        return cls(
-            float(result.phi_deg),
-            float(result.c_pa),
-            float(result.phi_se_deg),
-            float(result.c_se_pa),
-            int(result.n_tests),
-        )
+        record = _result_record(result)
+        return cls(**{key: record[key] for key in cls.__dataclass_fields__})
 
     @property
     def values(self) -> np.ndarray:
         return np.array([self.phi_deg, self.c_pa])
 
-    @property
-    def errors(self) -> np.ndarray:
-        return np.array([self.phi_se_deg, self.c_se_pa])
+    def strengths(self, strength: str) -> list[tuple[float, float]]:
+        """(sigma, tau) of the successful tests."""
+        key = f"{strength}_shear_stress_pa"
+        return [
+            (float(t["normal_stress_pa"]), float(t[key]))
+            for t in self.tests
+            if t.get("status") == "ok" and t.get(key) is not None and math.isfinite(t[key])
+        ]
+
+
+def _result_record(result) -> dict:
+    """Journal form of a result: its to_dict() (with the per-test strengths) plus its line."""
+    record = dict(result.to_dict()) if hasattr(result, "to_dict") else {}
+    if "tests" not in record:
+        raise ValueError(
+            "evaluate must return results whose to_dict() has 'tests': one dict per shear test "
+            "with normal_stress_pa, seed, status, peak_shear_stress_pa, residual_shear_stress_pa"
+        )
+    record["tests"] = [dict(test) for test in record["tests"]]
+    for key in ("phi_deg", "c_pa", "phi_se_deg", "c_se_pa"):
+        record[key] = float(getattr(result, key))
+    record["n_tests"] = int(result.n_tests)
+    return record
 
 
 class CalibrationError(RuntimeError):
-    """The start or a sensitivity point gave no failure line: nothing to calibrate on."""
+    """The start point gave no usable shear test: nothing to calibrate on."""
 
 
 @dataclass
@@ -149,8 +159,8 @@ class Outcome:
     status: Status
     message: str
     parameters: dict[str, float]
-    parameter_se: dict[str, float]
-    phi_deg: float
+    parameter_se: dict[str, float]  # linearised from the interval; nan where not identified
+    phi_deg: float  # the local model at the calibrated point: every test near it counts
     c_pa: float
     phi_se_deg: float
     c_se_pa: float
@@ -159,7 +169,10 @@ class Outcome:
     jacobian_rows: list[str]
     jacobian_columns: list[str]
     no_effect: list[str]
-    iterations: list[dict]  # one per evaluation, in order
+    identification: Identification
+    caveat: str  # one line when a parameter is not identified, else ""
+    model: dict  # noise per test and the tests behind the model
+    iterations: list[dict]  # one per evaluated line, in order
 
     @property
     def exit_code(self) -> int:
@@ -167,21 +180,9 @@ class Outcome:
 
     def to_dict(self) -> dict:
         """JSON-ready form for reports (NaN stays NaN)."""
-        return {**asdict(self), "status": self.status.name, "exit_code": self.exit_code}
-
-
-@dataclass(frozen=True, eq=False)
-class Sensitivity:
-    """One-at-a-time finite differences of (phi, c) around a base point."""
-
-    base: dict[str, float]
-    base_measurement: Measurement
-    names: tuple[str, ...]
-    points: tuple[dict[str, float], ...]
-    measurements: tuple[Measurement, ...]
-    jacobian: np.ndarray  # rows (phi_deg, c_pa), columns names, per unit of each parameter
-    jacobian_scaled: np.ndarray  # the same per unit of u
-    measurable: tuple[bool, ...]
+        record = {**asdict(self), "status": self.status.name, "exit_code": self.exit_code}
+        record["identification"] = self.identification.to_dict()
+        return record
 
 
 def _effective_method(problem: Problem) -> str:
@@ -190,91 +191,6 @@ def _effective_method(problem: Problem) -> str:
     if problem.method == "staged" and any(cohesive) and not all(cohesive):
         return "staged"
     return "joint"
-
-
-def _macros_moved_by(problem: Problem) -> dict[str, tuple[int, ...]]:
-    """The macro values each parameter is expected to move, which its effect is judged on."""
-    if _effective_method(problem) == "joint":
-        return {p.name: (PHI, C) for p in problem.parameters}
-    return {p.name: (C,) if p.name in COHESION_PARAMETERS else (PHI,) for p in problem.parameters}
-
-
-def _clip(value: float, parameter: Parameter) -> float:
-    return float(min(max(value, parameter.min), parameter.max))
-
-
-def sensitivity(
-    problem: Problem,
-    evaluate: Evaluate,
-    base: dict[str, float],
-    base_measurement: Measurement,
-    names: Sequence[str] | None = None,
-    log: Callable[[str], None] = _quiet,
-    directions: dict[str, int] | None = None,
-) -> Sensitivity:
-    """Perturb each named parameter by PERTURBATION of its range, all points in one parallel batch.
-
-    A step goes up, or the way `directions` gives (+1 or -1), and into the interior when that
-    would leave the range; `base_measurement` is the base point's line.  A parameter whose
-    effect on every macro value it should move
-    stays within NOISE_SIGMAS combined standard errors is logged and marked not measurable.
-    """
-    by_name = {p.name: p for p in problem.parameters}
-    names = tuple(by_name) if names is None else tuple(names)
-    points = []
-    for name in names:
-        parameter = by_name[name]
-        span = parameter.max - parameter.min
-        sign = (directions or {}).get(name, 1)
-        if not parameter.min <= base[name] + sign * PERTURBATION * span <= parameter.max:
-            sign = -sign
-        step = sign * PERTURBATION * span
-        points.append({**base, name: _clip(base[name] + step, parameter)})
-    measured = [Measurement.of(result) for result in evaluate(points)]
-    if len(measured) != len(points):
-        raise ValueError(f"evaluate returned {len(measured)} results for {len(points)} points")
-    for point, m in zip([base, *points], [base_measurement, *measured], strict=True):
-        if not np.all(np.isfinite(m.values)):
-            raise CalibrationError(f"no failure line could be fitted at {point}")
-
-    delta = np.array([point[name] - base[name] for point, name in zip(points, names, strict=True)])
-    span = np.array([by_name[name].max - by_name[name].min for name in names])
-    difference = np.column_stack([m.values - base_measurement.values for m in measured])
-    noise = NOISE_SIGMAS * np.sqrt(
-        base_measurement.errors[:, None] ** 2 + np.column_stack([m.errors for m in measured]) ** 2
-    )
-    moved = _macros_moved_by(problem)
-    measurable = []
-    for j, name in enumerate(names):
-        rows = list(moved[name])
-        quiet = bool(np.all(np.abs(difference[rows, j]) <= noise[rows, j]))
-        if quiet:
-            effects = ", ".join(
-                f"|d{MACROS[k]}| = {abs(difference[k, j]):.3g} <= {noise[k, j]:.3g}" for k in rows
-            )
-            log(
-                f"{name} has no measurable effect ({effects} = {NOISE_SIGMAS:g} combined standard "
-                f"errors, for a change of {delta[j]:+.4g}); it is excluded from the steps"
-            )
-        measurable.append(not quiet)
-    jacobian = difference / delta
-    return Sensitivity(
-        base=dict(base),
-        base_measurement=base_measurement,
-        names=names,
-        points=tuple(points),
-        measurements=tuple(measured),
-        jacobian=jacobian,
-        jacobian_scaled=jacobian * span,
-        measurable=tuple(measurable),
-    )
-
-
-def _result_record(result) -> dict:
-    """Journal form of a result: its own to_dict() extras plus the fields the calibrator replays."""
-    record = dict(result.to_dict()) if hasattr(result, "to_dict") else {}
-    record.update(asdict(Measurement.of(result)))
-    return record
 
 
 def _trust_step(jacobian: np.ndarray, residual: np.ndarray, u: np.ndarray, radius: float):
@@ -296,15 +212,27 @@ class _Stage:
     columns: tuple[int, ...]  # parameters moved
 
 
+@dataclass(frozen=True)
+class _Line:
+    kind: str
+    point: dict[str, float]
+    replicate: int = 0
+
+
+def _key(point: dict[str, float]) -> tuple:
+    return tuple(sorted(point.items()))
+
+
 class _Run:
-    """State of one calibration: best point, Jacobian estimate in u, spent budget, history."""
+    """State of one calibration: the tests, the best point, the trust radius, the history."""
 
     def __init__(self, problem: Problem, evaluate: Evaluate, journal: Journal | None, log):
         self.problem, self.evaluate, self.journal, self.log = problem, evaluate, journal, log
-        self.target = problem.target
-        self.names = tuple(p.name for p in problem.parameters)
-        self.lower = np.array([p.min for p in problem.parameters])
-        self.span = np.array([p.max - p.min for p in problem.parameters])
+        self.parameters = problem.parameters
+        self.names = tuple(p.name for p in self.parameters)
+        t = problem.target
+        self.goal = np.array([t.phi_deg, t.c_pa])
+        self.tolerance = np.array([t.phi_tol_deg, t.c_tol_pa])
         everything = tuple(range(len(self.names)))
         if _effective_method(problem) == "staged":
             cohesive = tuple(i for i in everything if self.names[i] in COHESION_PARAMETERS)
@@ -312,120 +240,124 @@ class _Run:
             self.stages = (_Stage("phi", (PHI,), friction), _Stage("c", (C,), cohesive))
         else:
             self.stages = (_Stage("joint", (PHI, C), everything),)
-        self.best_point = {p.name: float(p.start) for p in problem.parameters}
-        self.best: Measurement | None = None
-        self.jacobian = np.full((2, len(self.names)), np.nan)
-        self.fresh: set[int] = set()  # columns measured at the current best point
-        self.excluded: set[int] = set()  # columns without measurable effect
+        self.stage = self.stages[0]
+        self.best_point = {p.name: float(p.start) for p in self.parameters}
+        self.rows_u: list[np.ndarray] = []
+        self.rows_sigma: list[float] = []
+        self.rows_tau: list[float] = []
+        self.stresses: list[float] = []  # normal stresses of one line, for planning tests
+        self.lines_at: dict[tuple, int] = {}  # lines measured per point (its next replicate)
+        self.set_aside: dict[int, str] = {}
         self.spent = 0
         self.iterations: list[dict] = []
-        self.stage = self.stages[0]
         self.radius = TRUST_RADIUS
-        self.failed = False  # a step of the current stage did not reduce the error
-        self.remeasure = False  # the Jacobian at the best point is needed before the next step
+        self.step_size = TRUST_RADIUS  # largest scaled change of the last step
 
     # -- evaluations -------------------------------------------------------------------------
 
-    def _measure(self, points: list[dict[str, float]]) -> list[Measurement]:
-        """Evaluate a batch, replaying journaled points and journaling new ones one by one."""
+    def _measure(self, lines: list[_Line]) -> list[Measurement]:
+        """Evaluate a batch, replaying journaled lines and journaling new ones one by one."""
+        keys = [line.point | ({REPLICATE: float(line.replicate)} if line.replicate else {})
+                for line in lines]
         journal = self.journal
-        results = [journal.lookup(point) if journal else None for point in points]
+        results = [journal.lookup(key) if journal else None for key in keys]
         results = [record and record["result"] for record in results]
         missing = [i for i, result in enumerate(results) if result is None]
-        if len(missing) < len(points):
-            replayed = len(points) - len(missing)
-            self.log(f"replaying {replayed} of {len(points)} evaluations from the journal")
+        if len(missing) < len(lines):
+            replayed = len(lines) - len(missing)
+            self.log(f"replaying {replayed} of {len(lines)} evaluations from the journal")
         if missing:
-            new = list(self.evaluate([points[i] for i in missing]))
+            points = [dict(lines[i].point) for i in missing]
+            replicates = [lines[i].replicate for i in missing]
+            new = list(
+                self.evaluate(points, replicates) if any(replicates) else self.evaluate(points)
+            )
             if len(new) != len(missing):
                 raise ValueError(f"evaluate returned {len(new)} results for {len(missing)} points")
             for i, result in zip(missing, new, strict=True):
                 results[i] = _result_record(result)
                 if journal and results[i].get("replayable", True):
-                    journal.append(points[i], results[i])
+                    journal.append(keys[i], results[i])
         fields = Measurement.__dataclass_fields__
-        return [Measurement(**{key: result[key] for key in fields}) for result in results]
+        measured = [
+            Measurement(**{key: result.get(key, ()) for key in fields}) for result in results
+        ]
+        for line, m in zip(lines, measured, strict=True):
+            self._add(line, m)
+        return measured
 
-    def _affordable(self, n_points: int) -> bool:
-        need = n_points * self.problem.tests_per_line
-        return self.spent + need <= self.problem.max_simulations
-
-    def _record(self, kind: str, stage: _Stage, point: dict, m: Measurement, accepted=None):
+    def _add(self, line: _Line, m: Measurement) -> None:
+        """The line's tests become data of the model, and a row of the history."""
+        u = self._scaled(line.point)
+        strengths = m.strengths(self.problem.strength)
+        for sigma, tau in strengths:
+            self.rows_u.append(u)
+            self.rows_sigma.append(sigma)
+            self.rows_tau.append(tau)
+        if not self.stresses:
+            self.stresses = sorted({sigma for sigma, _ in strengths})
+        key = _key(line.point)
+        self.lines_at[key] = max(self.lines_at.get(key, 0), line.replicate + 1)
         self.spent += m.n_tests
-        u = self._scaled(point)
-        self.iterations.append(
-            {
-                "index": len(self.iterations),
-                "kind": kind,
-                "stage": stage.name,
-                "parameters": dict(point),
-                "scaled": dict(zip(self.names, u.tolist(), strict=True)),
-                "phi_deg": m.phi_deg,
-                "c_pa": m.c_pa,
-                "phi_se_deg": m.phi_se_deg,
-                "c_se_pa": m.c_se_pa,
-                "error": self._error(stage, m),
-                "accepted": accepted,
-                "n_simulations": self.spent,
-            }
-        )
+        self.iterations.append({
+            "index": len(self.iterations),
+            "kind": line.kind,
+            "stage": self.stage.name,
+            "parameters": dict(line.point),
+            "scaled": dict(zip(self.names, u.tolist(), strict=True)),
+            "replicate": line.replicate,
+            "phi_deg": m.phi_deg,
+            "c_pa": m.c_pa,
+            "phi_se_deg": m.phi_se_deg,
+            "c_se_pa": m.c_se_pa,
+            "error": self._error(self.stage, m.values),
+            "accepted": None,
+            "n_simulations": self.spent,
+        })
 
-    def _adopt(self, study: Sensitivity, kind: str, stage: _Stage) -> None:
-        """Record a sensitivity study and take over its Jacobian columns and exclusions."""
-        for point, m in zip(study.points, study.measurements, strict=True):
-            self._record(kind, stage, point, m)
-        for j, name in enumerate(study.names):
-            i = self.names.index(name)
-            self.jacobian[:, i] = study.jacobian_scaled[:, j]
-            self.fresh.add(i)
-            if not study.measurable[j]:
-                self.excluded.add(i)
-
-    def _toward_target(self, m: Measurement) -> dict[str, int]:
-        """Perturb each parameter the way that should close its own macro's gap (cohesion
-        raises c, the other parameters are taken to raise phi), so a perturbed point
-        is also a trial move and may already land within tolerance."""
-        residual = self._residual(m)
-        return {
-            name: -1 if residual[C if name in COHESION_PARAMETERS else PHI] > 0 else 1
-            for name in self.names
-        }
-
-    def _take_best_of(self, study: Sensitivity) -> None:
-        """Continue from a perturbed point that beats the base: in tolerance first, then by
-        error.  The Jacobian is a difference between the two points, valid at either."""
-        def rank(m: Measurement) -> tuple[int, float]:
-            return len(self._off_target(m)), self._error(self.stage, m)
-
-        best = min(range(len(study.points)), key=lambda j: rank(study.measurements[j]))
-        if rank(study.measurements[best]) < rank(self.best):
-            self.best_point, self.best = dict(study.points[best]), study.measurements[best]
-            self.iterations[len(self.iterations) - len(study.points) + best]["accepted"] = True
-            self.fresh.clear()  # measured from a neighbour: re-measure rather than stop on it
-            self.log(f"continuing from the perturbed point {self._show(self.best_point)}")
+    def _affordable(self, n_lines: int) -> bool:
+        return self.spent + n_lines * self.problem.tests_per_line <= self.problem.max_simulations
 
     # -- geometry ----------------------------------------------------------------------------
 
     def _scaled(self, point: dict[str, float]) -> np.ndarray:
-        return (np.array([point[name] for name in self.names]) - self.lower) / self.span
+        return np.array([p.to_unit(point[p.name]) for p in self.parameters])
 
-    def _residual(self, m: Measurement) -> np.ndarray:
-        t = self.target
-        return np.array([(m.phi_deg - t.phi_deg) / t.phi_tol_deg, (m.c_pa - t.c_pa) / t.c_tol_pa])
+    def _point(self, u: np.ndarray, base: dict[str, float], moved) -> dict[str, float]:
+        """`base` with the parameters `moved` set to their values at u; the others keep their
+        exact floats, so a replay finds the same journal keys."""
+        point = dict(base)
+        for i in moved:
+            point[self.names[i]] = self.parameters[i].from_unit(u[i])
+        return point
 
-    def _error(self, stage: _Stage, m: Measurement) -> float:
-        return float(np.linalg.norm(self._residual(m)[list(stage.rows)]))
+    def _fit(self, point: dict[str, float]) -> LocalFit:
+        return fit_local_model(
+            np.array(self.rows_u), np.array(self.rows_sigma), np.array(self.rows_tau),
+            self._scaled(point),
+        )
 
-    def _off_target(self, m: Measurement) -> list[int]:
-        t = self.target
-        off = [abs(m.phi_deg - t.phi_deg) > t.phi_tol_deg, abs(m.c_pa - t.c_pa) > t.c_tol_pa]
-        return [k for k in (PHI, C) if off[k]]
+    def _residual(self, values: np.ndarray) -> np.ndarray:
+        return (values - self.goal) / self.tolerance
 
-    def _stage(self) -> _Stage:
+    def _error(self, stage: _Stage, values: np.ndarray) -> float:
+        return float(np.linalg.norm(self._residual(values)[list(stage.rows)]))
+
+    def _off_target(self, values: np.ndarray) -> list[int]:
+        return [k for k in (PHI, C) if not abs(values[k] - self.goal[k]) <= self.tolerance[k]]
+
+    def _stage_for(self, values: np.ndarray) -> _Stage:
         """Staged: match phi with the friction group until it is in tolerance, then c."""
         if len(self.stages) == 1:
             return self.stages[0]
-        return self.stages[0] if PHI in self._off_target(self.best) else self.stages[1]
+        return self.stages[0] if PHI in self._off_target(values) else self.stages[1]
+
+    def _rank(self, point: dict[str, float]) -> tuple[bool, float]:
+        """How good a point is on the model centred at it: within tolerance first, then by the
+        error of the current stage (staged may leave phi to match c, and come back to it)."""
+        fit = self._fit(point)
+        values = fit.macros(fit.center)
+        return bool(self._off_target(values)), self._error(self.stage, values)
 
     # -- the iteration -----------------------------------------------------------------------
 
@@ -433,146 +365,269 @@ class _Run:
         n = len(self.names)
         if not self._affordable(1 + n):
             return self._budget("start", 1 + n)
-        (self.best,) = self._measure([self.best_point])
-        if not np.all(np.isfinite(self.best.values)):
+        self._measure([_Line("start", self.best_point)])
+        if len(self.rows_tau) < 2 or len(set(self.rows_sigma)) < 2:
             raise CalibrationError(f"no failure line could be fitted at {self.best_point}")
-        self.stage = self._stage()
-        self._record("start", self.stage, self.best_point, self.best)
-        if self._off_target(self.best):
-            self.log(f"sensitivity study at the start point: {n} evaluations in one batch")
-            study = sensitivity(
-                self.problem, self._measure, self.best_point, self.best,
-                log=self.log, directions=self._toward_target(self.best),
-            )
-            self._adopt(study, "sensitivity", self.stage)
-            self._take_best_of(study)
+        self.iterations[-1]["accepted"] = True
         outcome = None
         while outcome is None:
             outcome = self._iterate()
         return outcome
 
     def _iterate(self) -> Outcome | None:
-        """One decision: stop, re-measure the Jacobian at the best point, or try a step."""
-        off = self._off_target(self.best)
+        """One decision: stop, or measure one batch of lines (step, perturbations, replicates)."""
+        fit = self._fit(self.best_point)
+        u = fit.center
+        estimate, se = fit.macros(u), fit.macro_se(u)
+        off = self._off_target(estimate)
         if not off:
             return self._finish(
-                Status.CONVERGED,
-                phi=self.best.phi_deg,
-                c=self.best.c_pa,
-                evaluations=len(self.iterations),
-                simulations=self.spent,
+                Status.CONVERGED, phi=estimate[PHI], c=estimate[C],
+                evaluations=len(self.iterations), simulations=self.spent,
             )
-        if self._stage() is not self.stage:
-            self.stage, self.radius, self.failed = self._stage(), TRUST_RADIUS, False
+        if self._stage_for(estimate) is not self.stage:
+            self.stage, self.radius = self._stage_for(estimate), TRUST_RADIUS
             self.log(f"stage {self.stage.name}: moving {self._list(self.stage.columns)}")
         stage = self.stage
-        active = [i for i in stage.columns if i not in self.excluded]
-        if not active:
+        noisy = self._within_noise(stage, off, estimate, se)
+        if noisy:
+            return self._replicate_best(fit, stage, off, se, noisy)
+        unmeasured, unresolved, known = self._classify(fit, stage)
+        if not (unmeasured or unresolved or known):
             return self._finish(
                 Status.BLOCKED,
                 detail=f"none of {self._list(stage.columns)} has a measurable effect on "
                 f"{' and '.join(MACROS[k] for k in stage.rows)}",
             )
-        noisy = self._within_noise(stage, off)
-        if self.failed and noisy:
-            return self._finish(Status.NOISE_FLOOR, detail=noisy)
-        if self.remeasure:
-            return self._remeasure(active)
-        if self.radius < MIN_TRUST_RADIUS:
+        batch: list[_Line] = []
+        step = self._step(fit, stage, known, estimate) if known else None
+        settled = not (unmeasured or unresolved)
+        if step is not None and self.radius < MIN_TRUST_RADIUS and settled:
+            if self._step(fit, stage, known, estimate, TRUST_RADIUS, BLOCKING) is None:
+                step = None  # the model's own best is within a tenth of here: nothing to gain
+            else:
+                return self._finish(
+                    Status.NOISE_FLOOR,
+                    detail=f"steps of {self.radius:.2%} of the parameter ranges no longer reduce "
+                    "the error although the model predicts they should",
+                )
+        if step is not None:
+            self.log(f"step ({stage.name}) to {self._show(step)}")
+            batch.append(_Line("step", step))
+        elif known and settled:
+            rows = list(stage.rows)
+            jacobian = fit.jacobian()[np.ix_(rows, known)] / self.tolerance[rows, None]
+            residual = self._residual(estimate)[rows]
             return self._finish(
-                Status.NOISE_FLOOR,
-                detail=f"steps of {self.radius:.2%} of the parameter ranges no longer reduce the "
-                "error although the measured Jacobian predicts they should",
+                Status.BLOCKED, detail=self._blocked(stage, known, jacobian, residual, u)
             )
-        return self._step(active)
+        batch += self._perturbations(unmeasured, estimate)
+        batch += [self._design(fit, stage, i) for i in unresolved]
+        return self._spend(self._numbered(batch))
 
-    def _remeasure(self, active: list[int]) -> Outcome | None:
-        if not self._affordable(len(active)):
-            return self._budget("remeasure", len(active))
-        self.log(f"re-measuring the Jacobian of {self._list(active)} at the best point")
-        names = [self.names[i] for i in active]
-        study = sensitivity(
-            self.problem, self._measure, self.best_point, self.best, names, log=self.log,
-            directions=self._toward_target(self.best),
+    def _numbered(self, batch: list[_Line]) -> list[_Line]:
+        """Give a point planned twice (or measured before) its next block of seeds."""
+        planned: dict[tuple, int] = {}
+        numbered = []
+        for line in batch:
+            key = _key(line.point)
+            replicate = self.lines_at.get(key, 0) + planned.get(key, 0)
+            planned[key] = planned.get(key, 0) + 1
+            kind = line.kind if replicate == 0 else "replicate"
+            numbered.append(_Line(kind, line.point, replicate))
+        return numbered
+
+    def _spend(self, batch: list[_Line]) -> Outcome | None:
+        """Measure what the budget allows of a batch, then continue from its best point."""
+        affordable = max(
+            0, (self.problem.max_simulations - self.spent) // self.problem.tests_per_line
         )
-        self._adopt(study, "remeasure", self.stage)
-        self.remeasure = False
+        if affordable == 0:
+            return self._budget(batch[0].kind, len(batch))
+        batch = batch[:affordable]
+        first = len(self.iterations)
+        self._measure(batch)
+        candidates = [first + k for k, line in enumerate(batch) if line.replicate == 0]
+        ranks = {index: self._rank(self.iterations[index]["parameters"]) for index in candidates}
+        current = self._rank(self.best_point)
+        chosen = min(ranks, key=ranks.get, default=None)
+        step_rows = [first + k for k, line in enumerate(batch) if line.kind == "step"]
+        if chosen is not None and ranks[chosen] < current:
+            self.best_point = dict(self.iterations[chosen]["parameters"])
+            self.iterations[chosen]["accepted"] = True
+            self.log(
+                f"continuing from the {self.iterations[chosen]['kind']} point "
+                f"{self._show(self.best_point)}: error {current[1]:.3g} -> {ranks[chosen][1]:.3g}"
+            )
+        for index in step_rows:
+            row = self.iterations[index]
+            row["accepted"] = row["accepted"] is True
+            if row["accepted"]:
+                self.radius = min(2 * self.radius, TRUST_RADIUS)
+            else:
+                self.radius = min(self.radius, self.step_size) / 2
+                self.log(f"step to {self._show(row['parameters'])} rejected")
         return None
 
-    def _step(self, active: list[int]) -> Outcome | None:
-        """Trust-region step; accept it with a Broyden update or shrink the region."""
-        stage, rows = self.stage, list(self.stage.rows)
-        jacobian = self.jacobian[np.ix_(rows, active)] / self._tolerances()[rows, None]
-        residual = self._residual(self.best)[rows]
-        u = self._scaled(self.best_point)
-        step = _trust_step(jacobian, residual, u[active], self.radius)
-        measured_here = set(active) <= self.fresh
-        if np.linalg.norm(residual + jacobian @ step) > (1 - NEGLIGIBLE) * np.linalg.norm(residual):
-            if measured_here:
-                detail = self._blocked(stage, active, jacobian, residual, u)
-                return self._finish(Status.BLOCKED, detail=detail)
-            self.remeasure = True  # never stop on a Broyden estimate
-            return None
-        if not self._affordable(1):
-            return self._budget("step", 1)
-        point = self._moved(active, step)
-        (m,) = self._measure([point])
-        before, after = self._error(stage, self.best), self._error(stage, m)
-        accepted = after < before
-        self._record("step", stage, point, m, accepted)
-        self.log(
-            f"step ({stage.name}) to {self._show(point)}: phi {m.phi_deg:.4g} deg, "
-            f"c {m.c_pa:.4g} Pa, error {before:.3g} -> {after:.3g} "
-            f"({'accepted' if accepted else 'rejected'})"
-        )
-        if accepted:
-            self._broyden(self._scaled(point) - u, m.values - self.best.values)
-            self.best_point, self.best = point, m
-            self.fresh.clear()
-            self.radius = min(2 * self.radius, TRUST_RADIUS)
-        else:
-            self.failed = True
-            self.radius = min(self.radius, float(np.max(np.abs(step)))) / 2
-            self.remeasure = not measured_here
-        return None
+    # -- decisions ---------------------------------------------------------------------------
 
-    def _tolerances(self) -> np.ndarray:
-        return np.array([self.target.phi_tol_deg, self.target.c_tol_pa])
-
-    def _moved(self, active: list[int], step: np.ndarray) -> dict[str, float]:
-        """The best point moved by a step in u; untouched parameters keep their exact floats."""
-        point = dict(self.best_point)
-        for j, i in enumerate(active):
-            parameter = self.problem.parameters[i]
-            moved = point[parameter.name] + float(step[j] * self.span[i])
-            point[parameter.name] = _clip(moved, parameter)
-        return point
-
-    def _broyden(self, step: np.ndarray, change: np.ndarray) -> None:
-        """Rank-one secant update: the Jacobian reproduces the change observed along the step."""
-        self.jacobian += np.outer(change - self.jacobian @ step, step) / (step @ step)
-
-    def _within_noise(self, stage: _Stage, off: list[int]) -> str:
+    def _within_noise(self, stage, off, estimate, se) -> str:
         """Describe the remaining error if it is within NOISE_SIGMAS standard errors, else ''."""
-        errors = self.best.values - np.array([self.target.phi_deg, self.target.c_pa])
-        units = ("deg", "Pa")
         parts = []
         for k in (k for k in stage.rows if k in off):
-            limit = NOISE_SIGMAS * self.best.errors[k]
-            if not abs(errors[k]) <= limit:
+            limit = NOISE_SIGMAS * se[k]
+            error = abs(estimate[k] - self.goal[k])
+            if not error <= limit:
                 return ""
             parts.append(
-                f"|{MACROS[k]} - target| = {abs(errors[k]):.3g} {units[k]} is within "
-                f"{NOISE_SIGMAS:g} standard errors ({limit:.3g} {units[k]})"
+                f"|{MACROS[k]} - target| = {error:.3g} {UNITS[k]} is within "
+                f"{NOISE_SIGMAS:g} standard errors ({limit:.3g} {UNITS[k]})"
             )
         return " and ".join(parts)
+
+    def _replicate_best(self, fit, stage, off, se, detail) -> Outcome | None:
+        """Buy precision at the best point with new seeds, if the budget can buy enough of it:
+        the standard errors of the off-target values must fall to tolerance / NOISE_SIGMAS."""
+        rows = [k for k in stage.rows if k in off]
+        factor = max((se[k] * NOISE_SIGMAS / self.tolerance[k]) ** 2 for k in rows)
+        needed = math.ceil(fit.effective_tests * (factor - 1.0))
+        per_line = self.problem.tests_per_line
+        lines = max(1, math.ceil(needed / per_line))
+        left = self.problem.max_simulations - self.spent
+        if lines * per_line > left:
+            return self._finish(
+                Status.NOISE_FLOOR,
+                detail=f"{detail}, and bringing them within the tolerance needs about "
+                f"{lines * per_line} more shear tests, more than the {left} left of "
+                f"max_simulations",
+            )
+        count = min(lines, MAX_REPLICATES_PER_BATCH)
+        self.log(f"{detail}: {count} more line(s) of new seeds at the best point")
+        start = self.lines_at.get(_key(self.best_point), 1)
+        return self._spend([
+            _Line("replicate", self.best_point, start + k) for k in range(count)
+        ])
+
+    def _classify(self, fit: LocalFit, stage: _Stage) -> tuple[list[int], list[int], list[int]]:
+        """The stage's parameters the model has not seen, cannot yet tell from noise, and knows.
+
+        Parameters not seen anywhere are perturbed too (they are needed for the report); one
+        whose effect over its whole range is confidently below NEGLIGIBLE_EFFECT tolerances on
+        every value its stage matches is set aside, with the numbers, in the log.
+        """
+        rows = list(stage.rows)
+        jacobian = fit.jacobian()[rows] / self.tolerance[rows, None]
+        jacobian_se = fit.jacobian_se()[rows] / self.tolerance[rows, None]
+        unmeasured = [
+            i for i in range(len(self.names)) if i not in fit.columns and i not in self.set_aside
+        ]
+        unresolved, known = [], []
+        for i in stage.columns:
+            if i in self.set_aside or i in unmeasured:
+                continue
+            effect, error = np.abs(jacobian[:, i]), jacobian_se[:, i]
+            if np.any(effect > NOISE_SIGMAS * error):
+                known.append(i)
+            elif np.all(effect + NOISE_SIGMAS * error < NEGLIGIBLE_EFFECT):
+                self._set_aside(i, rows, jacobian[:, i], error)
+            else:
+                unresolved.append(i)
+        return unmeasured, unresolved, known
+
+    def _set_aside(self, i: int, rows: list[int], effect, error) -> None:
+        shown = ", ".join(
+            f"{MACROS[k]} by {abs(e) * self.tolerance[k]:.3g} +/- "
+            f"{s * self.tolerance[k]:.2g} {UNITS[k]}"
+            for k, e, s in zip(rows, effect, error, strict=True)
+        )
+        why = f"over its whole range it moves {shown}, below {NEGLIGIBLE_EFFECT:g} tolerance"
+        self.set_aside[i] = why
+        self.log(f"{self.names[i]} has no measurable effect: {why}; it is set aside")
+
+    def _toward_target(self, estimate: np.ndarray, i: int) -> int:
+        """Cohesion is taken to raise c, the other parameters phi: move so the gap closes."""
+        k = C if self.names[i] in COHESION_PARAMETERS else PHI
+        return -1 if estimate[k] > self.goal[k] else 1
+
+    def _offset_point(self, i: int, size: float, sign: int) -> dict[str, float]:
+        """The best point with parameter i moved by `size` in u, turned inward at a bound."""
+        u = self._scaled(self.best_point)
+        if not 0.0 <= u[i] + sign * size <= 1.0:
+            sign = -sign
+        moved = u.copy()
+        moved[i] = min(max(u[i] + sign * size, 0.0), 1.0)
+        return self._point(moved, self.best_point, [i])
+
+    def _perturbations(self, columns: list[int], estimate: np.ndarray) -> list[_Line]:
+        if columns:
+            self.log(f"perturbing {self._list(columns)} toward the target, one line each")
+        return [
+            _Line("perturbation",
+                  self._offset_point(i, PERTURBATION, self._toward_target(estimate, i)))
+            for i in columns
+        ]
+
+    def _design(self, fit: LocalFit, stage: _Stage, i: int) -> _Line:
+        """The replication decision: of a larger perturbation, new seeds at the farthest point
+        along parameter i, or new seeds at the best point, the line that shrinks the standard
+        error of i's effect most on the model (locality weights make a far point count less)."""
+        rows = list(stage.rows)
+        near = [
+            (abs(row_u[i] - fit.center[i]), index)
+            for index, row_u in enumerate(self._line_us())
+            if np.linalg.norm(row_u - fit.center) <= NEAR
+        ]
+        reach = max((offset for offset, _ in near), default=0.0)
+        size = min(max(2.0 * reach, PERTURBATION), MAX_PERTURBATION)
+        sign = self._toward_target(fit.macros(fit.center), i)
+        candidates = [_Line("perturbation", self._offset_point(i, size, sign))]
+        if near:
+            farthest = self.iterations[max(near)[1]]["parameters"]
+            candidates.append(_Line("replicate", farthest))
+        candidates.append(_Line("replicate", self.best_point))
+        scores = []
+        for line in candidates:
+            u = self._scaled(line.point)
+            covariance = fit.covariance_with([u] * len(self.stresses), self.stresses)
+            se = fit.jacobian_se(covariance)[rows, i] / self.tolerance[rows]
+            scores.append(float(np.min(se)))
+        best = candidates[int(np.argmin(scores))]
+        self.log(
+            f"{self.names[i]}: its effect is not yet told from the noise; a line at "
+            f"{self._show(best.point)} shrinks its uncertainty most"
+        )
+        return best
+
+    def _line_us(self) -> list[np.ndarray]:
+        return [np.array([row["scaled"][n] for n in self.names]) for row in self.iterations]
+
+    def _step(
+        self, fit: LocalFit, stage: _Stage, known: list[int], estimate,
+        radius: float | None = None, useless: float = NEGLIGIBLE,
+    ) -> dict | None:
+        """Trust-region step on the model's Jacobian, or None when it would reduce the error
+        by less than the fraction `useless`."""
+        rows = list(stage.rows)
+        jacobian = fit.jacobian()[np.ix_(rows, known)] / self.tolerance[rows, None]
+        residual = self._residual(estimate)[rows]
+        u = fit.center
+        step = _trust_step(jacobian, residual, u[known], radius or self.radius)
+        if np.linalg.norm(residual + jacobian @ step) > (1 - useless) * np.linalg.norm(residual):
+            return None
+        moved = u.copy()
+        moved[known] += step
+        point = self._point(moved, self.best_point, known)
+        if _key(point) in self.lines_at:
+            return None
+        self.step_size = float(np.max(np.abs(step)))
+        return point
 
     def _blocked(self, stage, active, jacobian, residual, u) -> str:
         """Name the bounds that hold the error up (KKT sign test), or say that none does."""
         gradient = jacobian.T @ residual
         groups: dict[tuple[str, str], list[str]] = {}
         for j, i in enumerate(active):
-            parameter = self.problem.parameters[i]
+            parameter = self.parameters[i]
             if u[i] >= 1 - AT_BOUND:
                 side, outward, value = "max", 1.0, parameter.max
             elif u[i] <= AT_BOUND:
@@ -596,54 +651,64 @@ class _Run:
             "reachable with these parameters"
         )
 
-    def _budget(self, kind: str, n_points: int) -> Outcome:
+    # -- the end -----------------------------------------------------------------------------
+
+    def _budget(self, kind: str, n_lines: int) -> Outcome:
         return self._finish(
             Status.BUDGET,
             spent=self.spent,
             limit=self.problem.max_simulations,
             kind=kind,
-            need=n_points * self.problem.tests_per_line,
+            need=n_lines * self.problem.tests_per_line,
         )
-
-    def _parameter_se(self) -> dict[str, float]:
-        """cov = pinv(J) diag(se^2) pinv(J)^T over the measurable parameters and (phi, c).
-
-        Taken in u, then scaled to units: with more parameters than matched values the
-        unidentifiable direction is split like the steps are (smallest change in u), not by
-        whichever parameter has the largest number in its units.
-        """
-        se = dict.fromkeys(self.names, math.nan)
-        active = [
-            i for i in range(len(self.names))
-            if i not in self.excluded and np.all(np.isfinite(self.jacobian[:, i]))
-        ]
-        if self.best is None or not active:
-            return se
-        inverse = np.linalg.pinv(self.jacobian[:, active])
-        covariance = inverse @ np.diag(self.best.errors**2) @ inverse.T
-        scaled = np.sqrt(np.clip(np.diag(covariance), 0, None))
-        for i, value in zip(active, scaled * self.span[active], strict=True):
-            se[self.names[i]] = float(value)
-        return se
 
     def _finish(self, status: Status, **fields) -> Outcome:
         message = status.format_message(**fields)
         self.log(message)
-        m = self.best or Measurement(math.nan, math.nan, math.nan, math.nan, 0)
+        fit = self._fit(self.best_point) if self.rows_tau else None
+        nan = np.full(2, math.nan)
+        estimate = fit.macros(fit.center) if fit else nan
+        se = fit.macro_se(fit.center) if fit else nan
+        identification = identify(
+            fit, self.parameters, self.best_point, self.goal, self.tolerance, self.set_aside
+        )
+        jacobian = fit.jacobian() if fit else np.full((2, len(self.names)), np.nan)
+        per_unit = np.array([p.per_unit(self.best_point[p.name]) for p in self.parameters])
+        parameter_se = {}
+        for report, parameter in zip(identification.parameters, self.parameters, strict=True):
+            whole = (report.low, report.high) == (parameter.min, parameter.max)
+            parameter_se[report.name] = (
+                math.nan if whole else (report.high - report.low) / (2 * 1.96)
+            )
+        unidentified = identification.unidentified()
+        caveat = ""
+        if unidentified and status is Status.CONVERGED:
+            caveat = "matched the target line without identifying " + "; ".join(
+                f"{r.name} ({r.note})" for r in unidentified
+            )
+            self.log(caveat)
         return Outcome(
             status=status,
             message=message,
             parameters=dict(self.best_point),
-            parameter_se=self._parameter_se(),
-            phi_deg=m.phi_deg,
-            c_pa=m.c_pa,
-            phi_se_deg=m.phi_se_deg,
-            c_se_pa=m.c_se_pa,
+            parameter_se=parameter_se,
+            phi_deg=float(estimate[PHI]),
+            c_pa=float(estimate[C]),
+            phi_se_deg=float(se[PHI]),
+            c_se_pa=float(se[C]),
             n_simulations=self.spent,
-            jacobian=(self.jacobian / self.span).tolist(),
+            jacobian=(jacobian / per_unit).tolist(),
             jacobian_rows=["phi_deg", "c_pa"],
             jacobian_columns=list(self.names),
-            no_effect=[name for i, name in enumerate(self.names) if i in self.excluded],
+            no_effect=[self.names[i] for i in sorted(self.set_aside)],
+            identification=identification,
+            caveat=caveat,
+            model={
+                "noise_sd_pa": fit.noise_sd_pa if fit else math.nan,
+                "n_tests": fit.n_tests if fit else 0,
+                "effective_tests": fit.effective_tests if fit else 0.0,
+                "strength": self.problem.strength,
+            },
             iterations=self.iterations,
         )
 
@@ -662,8 +727,9 @@ def calibrate(
 ) -> Outcome:
     """Find micro-parameters whose failure line matches problem.target.
 
-    evaluate(points) evaluates a batch of points in parallel and returns LineResult-like objects.
-    With a journal, journaled points are replayed instead of evaluated and new ones are journaled at
-    once; the method is deterministic, so a restarted run follows the same path.
+    evaluate(points[, replicates]) evaluates a batch of points in parallel and returns
+    results with phi_deg, c_pa, phi_se_deg, c_se_pa, n_tests and to_dict()["tests"].
+    With a journal, journaled lines are replayed instead of evaluated and new ones are
+    journaled at once; the method is deterministic, so a restarted run follows the same path.
     """
     return _Run(problem, evaluate, journal, log).run()

@@ -1,0 +1,113 @@
+"""What a calibration is asked: parameters with bounds and scales, the target line, the budget."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+COHESION_PARAMETERS = frozenset({"normal_cohesion", "shear_cohesion", "cohesion"})
+LOG_SCALED = COHESION_PARAMETERS | {"young"}  # parameters whose useful values span decades
+METHODS = ("staged", "joint")
+SCALES = ("linear", "log")
+STRENGTHS = ("peak", "residual")
+LOG_FLOOR = 1e-3  # a lower bound of 0 is taken as this fraction of the upper one for the log
+LOG_DECADES = 2.0  # a parameter of LOG_SCALED is scaled by its log when its range spans these
+
+
+def default_scale(name: str, low: float, high: float) -> str:
+    """Log for cohesion and stiffness over two decades or more: a fixed step in u then is a
+    fixed factor, so a perturbation of a 1e6 Pa range does not jump 1.5e5 Pa straight to 0."""
+    if name not in LOG_SCALED or low < 0 or high <= 0:
+        return "linear"
+    floor = _log_floor(low, high)
+    return "log" if math.log10((high + floor) / (low + floor)) >= LOG_DECADES else "linear"
+
+
+def _log_floor(low: float, high: float) -> float:
+    return 0.0 if low > 0 else LOG_FLOOR * high
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A calibrated micro-parameter; u in [0, 1] is its position in the range on its scale."""
+
+    name: str
+    start: float
+    min: float
+    max: float
+    scale: str = "linear"
+
+    def __post_init__(self):
+        if not self.min < self.max:
+            raise ValueError(f"{self.name}: min {self.min} must be below max {self.max}")
+        if not self.min <= self.start <= self.max:
+            raise ValueError(f"{self.name}: start {self.start} is outside [{self.min}, {self.max}]")
+        if self.scale not in SCALES:
+            raise ValueError(f"{self.name}: scale must be one of {SCALES}, not {self.scale!r}")
+        if self.scale == "log" and (self.min < 0 or self.max <= 0):
+            raise ValueError(
+                f"{self.name}: a log scale needs min >= 0 and max > 0, not [{self.min}, "
+                f"{self.max}]; use the linear scale"
+            )
+
+    @property
+    def _floor(self) -> float:
+        return _log_floor(self.min, self.max)
+
+    def to_unit(self, value: float) -> float:
+        if self.scale == "linear":
+            return (value - self.min) / (self.max - self.min)
+        floor = self._floor
+        return math.log((value + floor) / (self.min + floor)) / math.log(
+            (self.max + floor) / (self.min + floor)
+        )
+
+    def from_unit(self, u: float) -> float:
+        """The value at u, clipped into the bounds (a float, for JSON and templates)."""
+        u = min(max(float(u), 0.0), 1.0)
+        if self.scale == "linear":
+            value = self.min + u * (self.max - self.min)
+        else:
+            floor = self._floor
+            value = (self.min + floor) * ((self.max + floor) / (self.min + floor)) ** u - floor
+        return float(min(max(value, self.min), self.max))
+
+    def per_unit(self, value: float) -> float:
+        """d(value)/du at value: turns a Jacobian or an interval from u into units."""
+        if self.scale == "linear":
+            return self.max - self.min
+        floor = self._floor
+        return (value + floor) * math.log((self.max + floor) / (self.min + floor))
+
+
+@dataclass(frozen=True)
+class Target:
+    phi_deg: float
+    c_pa: float
+    phi_tol_deg: float
+    c_tol_pa: float
+
+    def __post_init__(self):
+        if not (self.phi_tol_deg > 0 and self.c_tol_pa > 0):
+            raise ValueError("tolerances must be positive")
+
+
+@dataclass(frozen=True)
+class Problem:
+    parameters: tuple[Parameter, ...]
+    target: Target
+    method: str = "staged"
+    max_simulations: int = 300
+    tests_per_line: int = 16
+    strength: str = "peak"
+
+    def __post_init__(self):
+        names = [p.name for p in self.parameters]
+        if not names or len(set(names)) != len(names):
+            raise ValueError(f"parameter names must be present and unique: {names}")
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, not {self.method!r}")
+        if self.tests_per_line < 1:
+            raise ValueError("tests_per_line must be at least 1")
+        if self.strength not in STRENGTHS:
+            raise ValueError(f"strength must be one of {STRENGTHS}, not {self.strength!r}")

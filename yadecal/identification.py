@@ -1,0 +1,183 @@
+"""What a calibration identified: per parameter an interval, and the valleys along which
+parameters trade off.
+
+A calibrated point that reproduces the target line need not be the material's point: when a
+parameter barely moves (phi, c), or two parameters move them the same way, many points fit.
+The interval is that of the point matching the target exactly, found on the local model
+(one Gauss-Newton step from the calibrated point) and propagated from the model's covariance
+by the delta method; along a direction the model cannot see it spans the whole range.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from yadecal.calibration_model import LocalFit
+from yadecal.calibration_problem import Parameter
+
+CONFIDENCE_Z = 1.96  # 95% intervals
+IDENTIFIED_WIDTH = 0.25  # an interval narrower than this fraction of the scaled range identifies
+VALLEY_GAIN = 0.5  # moving this little (in tolerances) over a whole range: the model cannot see it
+VALLEY_SHARE = 0.3  # a parameter with this share of a blind direction is not identified
+VALLEY_CORRELATION = 0.9  # estimates this correlated trade off along a valley
+
+
+@dataclass(frozen=True)
+class ParameterReport:
+    name: str
+    value: float  # the calibrated point
+    estimate: float  # the point matching the target exactly, on the local model
+    low: float
+    high: float
+    identified: bool
+    note: str
+
+    def interval(self) -> str:
+        return f"95% interval {self.low:.4g} .. {self.high:.4g}"
+
+
+@dataclass(frozen=True)
+class Valley:
+    """A direction along which the fitted (phi, c) barely change: its points all fit."""
+
+    parameters: tuple[str, ...]
+    direction: dict[str, float]  # change of each parameter, in its units, along the valley
+    correlation: float | None  # of the two estimates; None for a direction the model cannot see
+
+    def describe(self) -> str:
+        first, *others = self.parameters
+        scale = self.direction[first]
+        moves = ", ".join(f"{name} {self.direction[name] / scale:+.3g}" for name in others)
+        kind = (
+            f"correlation {self.correlation:+.2f}" if self.correlation is not None
+            else "(phi, c) do not change along it"
+        )
+        return f"{first} +1 goes with {moves} ({kind})"
+
+
+@dataclass(frozen=True)
+class Identification:
+    parameters: tuple[ParameterReport, ...]
+    valleys: tuple[Valley, ...] = field(default=())
+
+    def unidentified(self) -> list[ParameterReport]:
+        return [report for report in self.parameters if not report.identified]
+
+    def to_dict(self) -> dict:
+        return {
+            "parameters": {
+                r.name: {
+                    "value": r.value, "estimate": r.estimate, "interval": [r.low, r.high],
+                    "identified": r.identified, "note": r.note,
+                }
+                for r in self.parameters
+            },
+            "valleys": [
+                {"parameters": list(v.parameters), "direction": v.direction,
+                 "correlation": v.correlation, "description": v.describe()}
+                for v in self.valleys
+            ],
+        }
+
+
+def identify(
+    fit: LocalFit | None,
+    parameters: tuple[Parameter, ...],
+    point: dict[str, float],
+    target: np.ndarray,
+    tolerances: np.ndarray,
+    set_aside: dict[int, str],
+) -> Identification:
+    """Intervals and valleys of the parameters at `point` (the fit's centre).
+
+    `set_aside` maps a parameter's index to why it was left out of the steps.
+    """
+    names = [p.name for p in parameters]
+    whole = [(p.min, p.max) for p in parameters]
+    notes = {i: f"set aside: {why}" for i, why in set_aside.items()}
+    columns = [] if fit is None else [j for j in fit.columns if j not in set_aside]
+    for i in range(len(parameters)):
+        if i not in notes and i not in columns:
+            notes[i] = "not measured: no test varied it near the calibrated point"
+    estimate = {i: point[names[i]] for i in range(len(parameters))}
+    interval = {i: whole[i] for i in range(len(parameters))}
+    identified: set[int] = set()
+    valleys: list[Valley] = []
+    if columns and fit is not None and math.isfinite(fit.noise_sd_pa):
+        center = fit.center
+        scaled = fit.jacobian()[:, columns] / tolerances[:, None]
+        left, gains, right = np.linalg.svd(scaled, full_matrices=True)
+        seen = [k for k, gain in enumerate(gains) if gain >= VALLEY_GAIN]
+        blind = right[len(seen):]  # rows: directions in u the model cannot see
+        inverse = right[seen].T @ np.diag(1.0 / gains[seen]) @ left[:, seen].T
+        residual = (fit.macros(center) - target) / tolerances
+        root = center.copy()
+        root[columns] = np.clip(center[columns] - inverse @ residual, 0.0, 1.0)
+        gradient = fit.macro_gradient(root) / tolerances[:, None]
+        covariance = inverse @ gradient @ fit.covariance @ gradient.T @ inverse.T
+        sd = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+        for k, i in enumerate(columns):
+            parameter = parameters[i]
+            estimate[i] = parameter.from_unit(root[i])
+            share = float(np.max(np.abs(blind[:, k]))) if len(blind) else 0.0
+            if share > VALLEY_SHARE:
+                notes[i] = "not identified: the fitted (phi, c) do not change along a valley"
+                continue
+            low, high = max(root[i] - CONFIDENCE_Z * sd[k], 0.0), min(
+                root[i] + CONFIDENCE_Z * sd[k], 1.0
+            )
+            interval[i] = (parameter.from_unit(low), parameter.from_unit(high))
+            if high - low < IDENTIFIED_WIDTH:
+                identified.add(i)
+                notes[i] = "identified"
+            else:
+                notes[i] = (
+                    f"not identified: the interval spans {high - low:.0%} of the range "
+                    f"(identified below {IDENTIFIED_WIDTH:.0%})"
+                )
+        valleys = _valleys(parameters, columns, root, blind, covariance, names)
+    reports = tuple(
+        ParameterReport(
+            name=names[i], value=float(point[names[i]]), estimate=float(estimate[i]),
+            low=float(interval[i][0]), high=float(interval[i][1]),
+            identified=i in identified, note=notes[i],
+        )
+        for i in range(len(parameters))
+    )
+    return Identification(reports, tuple(valleys))
+
+
+def _valleys(parameters, columns, root, blind, covariance, names) -> list[Valley]:
+    """Blind directions shared by two or more parameters, then strongly correlated pairs."""
+    def physical(k: int, step: float) -> float:
+        i = columns[k]
+        return float(step * parameters[i].per_unit(parameters[i].from_unit(root[i])))
+
+    valleys = []
+    for direction in blind:
+        involved = [k for k in np.argsort(-np.abs(direction)) if abs(direction[k]) > VALLEY_SHARE]
+        if len(involved) >= 2:
+            valleys.append(Valley(
+                tuple(names[columns[k]] for k in involved),
+                {names[columns[k]]: physical(k, direction[k]) for k in involved},
+                None,
+            ))
+    sd = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+    for a in range(len(columns)):
+        for b in range(a + 1, len(columns)):
+            if sd[a] == 0 or sd[b] == 0:
+                continue
+            correlation = float(covariance[a, b] / (sd[a] * sd[b]))
+            if abs(correlation) >= VALLEY_CORRELATION:
+                pair = covariance[np.ix_([a, b], [a, b])]
+                axis = np.linalg.eigh(pair)[1][:, -1]
+                valleys.append(Valley(
+                    (names[columns[a]], names[columns[b]]),
+                    {names[columns[a]]: physical(a, axis[0]),
+                     names[columns[b]]: physical(b, axis[1])},
+                    correlation,
+                ))
+    return valleys
