@@ -155,3 +155,42 @@ def summarize(log: pd.DataFrame, target_normal_stress_pa: float, travel_m: float
         n_rows=len(log),
         travel_m=float(travel_m),
     )
+
+
+SPLIT_BOX_COLUMNS: tuple[str, ...] = (
+    "upper_weight_n",
+    "lower_lip_force_n",
+    "ring_lip_shear_force_n",
+    "shear_plane_area_m2",
+)
+
+
+def split_box_summary(log: pd.DataFrame, travel_m: float) -> dict:
+    """What a user needs to correct sigma and tau their own way: the upper sample's weight
+    (already in normal_stress_pa), the load the lower lip carries instead of the shear plane,
+    the ring's lip's share of the shear force and the shear plane's area, which shrinks as
+    (length - displacement) x width. Empty for a log without these columns."""
+    if any(c not in log.columns for c in SPLIT_BOX_COLUMNS):
+        return {}
+    disp = log["shear_displacement_m"].to_numpy(dtype=float)
+    settled = disp > SERVO_SETTLE_FRACTION * travel_m
+    peak = int(np.argmax(log["shear_stress_pa"].to_numpy(dtype=float)))
+    area = log["shear_plane_area_m2"].to_numpy(dtype=float)
+    shear = log["shear_force_n"].to_numpy(dtype=float)[settled].mean()
+    ring_lip = log["ring_lip_shear_force_n"].to_numpy(dtype=float)[settled].mean()
+    return {
+        "upper_weight_n": float(log["upper_weight_n"].to_numpy(dtype=float)[settled].mean()),
+        "lower_lip_load_n": float(log["lower_lip_force_n"].to_numpy(dtype=float)[settled].mean()),
+        "lower_lip_load_at_peak_n": float(log["lower_lip_force_n"].iloc[peak]),
+        "ring_lip_shear_share": float(ring_lip / shear) if shear != 0 else None,
+        "area_at_peak_m2": float(area[peak]),
+        "area_at_end_m2": float(area[-1]),
+    }
+
+
+SHEAR_BAND_DIAMETERS = 10.0  # a shear band is about 10 mean diameters thick
+
+
+def shear_band_thickness(scene: dict) -> float:
+    """About 10 mean diameters, or the sample height when that is smaller, m."""
+    return min(SHEAR_BAND_DIAMETERS * scene["mean_diameter_m"], scene["sample_height_m"])
