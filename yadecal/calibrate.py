@@ -380,6 +380,14 @@ class _Run:
         u = fit.center
         estimate, se = fit.macros(u), fit.macro_se(u)
         off = self._off_target(estimate)
+        unsure = [k for k in (PHI, C) if k not in off and not se[k] <= self.tolerance[k]]
+        if not off and unsure:
+            detail = " and ".join(
+                f"{MACROS[k]} = {estimate[k]:.4g} {UNITS[k]} is within tolerance, but its "
+                f"standard error {se[k]:.3g} {UNITS[k]} is larger than the tolerance"
+                for k in unsure
+            )
+            return self._replicate_best(fit, se, {k: self.tolerance[k] for k in unsure}, detail)
         if not off:
             return self._finish(
                 Status.CONVERGED, phi=estimate[PHI], c=estimate[C],
@@ -391,7 +399,8 @@ class _Run:
         stage = self.stage
         noisy = self._within_noise(stage, off, estimate, se)
         if noisy:
-            return self._replicate_best(fit, stage, off, se, noisy)
+            wanted = {k: self.tolerance[k] / NOISE_SIGMAS for k in stage.rows if k in off}
+            return self._replicate_best(fit, se, wanted, noisy)
         unmeasured, unresolved, known = self._classify(fit, stage)
         if not (unmeasured or unresolved or known):
             return self._finish(
@@ -485,13 +494,12 @@ class _Run:
             )
         return " and ".join(parts)
 
-    def _replicate_best(self, fit, stage, off, se, detail) -> Outcome | None:
+    def _replicate_best(self, fit, se, wanted: dict[int, float], detail) -> Outcome | None:
         """Buy precision at the best point with new seeds, if the budget can buy enough of it:
-        the standard errors of the off-target values must fall to tolerance / NOISE_SIGMAS."""
-        rows = [k for k in stage.rows if k in off]
-        factor = max((se[k] * NOISE_SIGMAS / self.tolerance[k]) ** 2 for k in rows)
-        needed = math.ceil(fit.effective_tests * (factor - 1.0))
+        the standard error of each macro k in `wanted` must fall to wanted[k]."""
+        factor = max((se[k] / wanted[k]) ** 2 for k in wanted)
         per_line = self.problem.tests_per_line
+        needed = math.ceil(fit.effective_tests * (factor - 1.0)) if math.isfinite(factor) else 1
         lines = max(1, math.ceil(needed / per_line))
         left = self.problem.max_simulations - self.spent
         if lines * per_line > left:

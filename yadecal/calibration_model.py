@@ -5,7 +5,8 @@ lines compared on their own decide on noise.  Fitting every test (every point, s
 stress) with a and b linear in the scaled parameters u near a centre pools them: a test anywhere
 near sharpens phi, c, the Jacobian d(phi, c)/du and their covariances together, and the noise
 per test comes from the residuals of all of them.  Tests far from the centre count less (a
-Gaussian locality weight), because the response curves (friction saturates).
+Gaussian locality weight), because the response curves (friction saturates); where the tests
+show that curvature clearly, a and b get a quadratic term in that parameter too.
 """
 
 from __future__ import annotations
@@ -18,19 +19,22 @@ import numpy as np
 LOCALITY = 0.25  # scaled distance at which a test's weight falls to exp(-1/2)
 RELATIVE_NOISE_FLOOR = 1e-9  # a noise-free double still gets finite, tiny standard errors
 MIN_SPREAD = 1e-9  # a parameter the weighted tests do not vary is not in the model
+CURVATURE_SIGMAS = 2.0  # a quadratic term stays only when this many standard errors from 0
 DEG = 180.0 / math.pi
 
 
 @dataclass(frozen=True)
 class LocalFit:
-    """Weighted least squares of tau on [1, du, s, s du] with s = sigma / sigma_ref.
+    """Weighted least squares of tau on [1, du, du^2, s, s du, s du^2], s = sigma / sigma_ref.
 
-    coefficients = [a0, a_1..a_m, b0, b_1..b_m] for the parameters in `columns`; a is the
-    cohesion intercept in Pa, b / sigma_ref the slope tan(phi).
+    coefficients = [a0, a_1..a_m, a_q.., b0, b_1..b_m, b_q..] for the parameters in `columns`
+    and the quadratic terms of those in `curved`; a is the cohesion intercept in Pa, b /
+    sigma_ref the slope tan(phi).
     """
 
     center: np.ndarray
     columns: tuple[int, ...]
+    curved: tuple[int, ...]
     sigma_ref: float
     coefficients: np.ndarray
     covariance: np.ndarray
@@ -45,8 +49,9 @@ class LocalFit:
         return len(self.center)
 
     def _row(self, u: np.ndarray, s: float) -> np.ndarray:
-        du = (np.asarray(u, dtype=float) - self.center)[list(self.columns)]
-        return np.concatenate([[1.0], du, [s], s * du])
+        du = np.asarray(u, dtype=float) - self.center
+        terms = np.concatenate([du[list(self.columns)], du[list(self.curved)] ** 2])
+        return np.concatenate([[1.0], terms, [s], s * terms])
 
     def macros(self, u) -> np.ndarray:
         """(phi_deg, c_pa) of the model at u."""
@@ -71,9 +76,10 @@ class LocalFit:
     def _jacobian_rows(self) -> tuple[np.ndarray, np.ndarray]:
         """Linear maps from the coefficients to the phi and c rows of the Jacobian at the centre."""
         m, p = len(self.columns), len(self.coefficients)
-        slope = self.coefficients[m + 1] / self.sigma_ref
+        half = p // 2  # index of b0
+        slope = self.coefficients[half] / self.sigma_ref
         phi_map = np.zeros((m, p))
-        phi_map[:, m + 2:] = np.eye(m) * DEG / (1.0 + slope**2) / self.sigma_ref
+        phi_map[:, half + 1:half + 1 + m] = np.eye(m) * DEG / (1.0 + slope**2) / self.sigma_ref
         c_map = np.zeros((m, p))
         c_map[:, 1:m + 1] = np.eye(m)
         return phi_map, c_map
@@ -133,20 +139,56 @@ def fit_local_model(
     s = sigma / sigma_ref
     root = np.sqrt(weights)
 
-    def design(columns: list[int]) -> np.ndarray:
-        return np.column_stack([np.ones_like(s), du[:, columns], s, s[:, None] * du[:, columns]])
+    def design(columns: list[int], curved: list[int]) -> np.ndarray:
+        terms = np.column_stack([du[:, columns], du[:, curved] ** 2])
+        return np.column_stack([np.ones_like(s), terms, s, s[:, None] * terms])
+
+    def rank(columns: list[int], curved: list[int]) -> int:
+        return int(np.linalg.matrix_rank(design(columns, curved) * root[:, None]))
 
     columns: list[int] = []
-    rank = np.linalg.matrix_rank(design(columns) * root[:, None])
     for j in range(u.shape[1]):
         mean = np.average(u[:, j], weights=weights)
         spread = math.sqrt(np.average((u[:, j] - mean) ** 2, weights=weights))
-        if spread <= MIN_SPREAD:
-            continue
-        grown = np.linalg.matrix_rank(design([*columns, j]) * root[:, None])
-        if grown == rank + 2:
-            columns, rank = [*columns, j], grown
-    x = design(columns)
+        if spread > MIN_SPREAD and rank([*columns, j], []) == rank(columns, []) + 2:
+            columns.append(j)
+    curved: list[int] = []
+    for j in columns:
+        if rank(columns, [*curved, j]) == rank(columns, curved) + 2:
+            curved.append(j)
+    while True:
+        fit = _weighted_fit(design(columns, curved), tau, weights)
+        coefficients, covariance = fit[0], fit[1]
+        half, m = len(coefficients) // 2, len(columns)
+        weakest = None
+        for k, j in enumerate(curved):
+            a, b = 1 + m + k, half + 1 + m + k
+            z = max(abs(coefficients[i]) / math.sqrt(covariance[i, i]) if covariance[i, i] > 0
+                    else math.inf for i in (a, b))
+            if not z >= CURVATURE_SIGMAS and (weakest is None or z < weakest[0]):
+                weakest = (z, j)
+        if weakest is None:
+            break
+        curved.remove(weakest[1])
+    coefficients, covariance, variance, gram, dof = fit
+    return LocalFit(
+        center=center,
+        columns=tuple(columns),
+        curved=tuple(curved),
+        sigma_ref=sigma_ref,
+        coefficients=coefficients,
+        covariance=covariance,
+        gram=gram,
+        noise_sd_pa=math.sqrt(variance),
+        dof=dof,
+        n_tests=len(tau),
+        effective_tests=float(np.sum(weights)),
+    )
+
+
+def _weighted_fit(x: np.ndarray, tau: np.ndarray, weights: np.ndarray):
+    """Coefficients, their covariance, the noise variance, X^T W X and the residual dof."""
+    root = np.sqrt(weights)
     a = x * root[:, None]
     coefficients = np.linalg.lstsq(a, tau * root, rcond=None)[0]
     residual = tau - x @ coefficients
@@ -154,15 +196,4 @@ def fit_local_model(
     floor = (RELATIVE_NOISE_FLOOR * float(np.sqrt(np.mean(tau**2)))) ** 2
     variance = max(float(np.sum(weights * residual**2)) / dof, floor) if dof > 0 else math.nan
     gram = a.T @ a
-    return LocalFit(
-        center=center,
-        columns=tuple(columns),
-        sigma_ref=sigma_ref,
-        coefficients=coefficients,
-        covariance=variance * np.linalg.pinv(gram),
-        gram=gram,
-        noise_sd_pa=math.sqrt(variance),
-        dof=dof,
-        n_tests=len(tau),
-        effective_tests=float(np.sum(weights)),
-    )
+    return coefficients, variance * np.linalg.pinv(gram), variance, gram, dof

@@ -3,6 +3,7 @@ points becomes failure lines run in one parallel batch, and the outcome becomes 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import Counter
 from dataclasses import dataclass
@@ -11,7 +12,7 @@ from pathlib import Path
 import pandas as pd
 
 from yadecal import __version__
-from yadecal.calibrate import Outcome, Parameter, Problem, Target, calibrate
+from yadecal.calibrate import Outcome, Parameter, Problem, Target, calibrate, default_scale
 from yadecal.calibration_plots import plot_convergence
 from yadecal.config import Config
 from yadecal.engine import find_engine
@@ -35,17 +36,22 @@ class LineEvaluation:
     line: LineRun
 
     def to_dict(self) -> dict:
-        """`replayable` is false when a test failed for the machine (a timeout): such a line
-        is not journaled, so a resumed calibration measures it again instead of replaying it."""
+        """Every test's strengths, so a resumed calibration rebuilds its model from the journal.
+
+        `replayable` is false when a test failed for the machine (a timeout): such a line
+        is not journaled, so a resumed calibration measures it again instead of replaying it.
+        """
         return {
             "replayable": all(r.result.get("reusable", True) for r in self.line.records),
-            "tests": [
-                {"key": r.result.get("key"), "status": r.result["status"],
-                 "normal_stress_pa": r.result["normal_stress_pa"], "seed": r.result["seed"]}
-                for r in self.line.records
-            ],
+            "tests": [{key: r.result.get(key) for key in TEST_FIELDS} for r in self.line.records],
             "fit_errors": self.line.fit_errors,
         }
+
+
+TEST_FIELDS = (
+    "key", "status", "normal_stress_pa", "seed", "peak_shear_stress_pa",
+    "residual_shear_stress_pa",
+)
 
 
 # Config keys that say how and where tests run, not what they measure.  Everything else counts,
@@ -84,16 +90,22 @@ def journal_fingerprint(config: Config, yade_version: str) -> dict[str, object]:
 def problem_of(config: Config) -> Problem:
     target, calibration = config.target, config.calibration
     return Problem(
-        parameters=tuple(Parameter(p.name, p.start, p.min, p.max) for p in calibration.parameters),
+        parameters=tuple(
+            Parameter(p.name, p.start, p.min, p.max, default_scale(p.name, p.min, p.max))
+            for p in calibration.parameters
+        ),
         target=Target(target.phi_deg, target.c_pa, target.phi_tol_deg, target.c_tol_pa),
         method=calibration.method,
         max_simulations=calibration.max_simulations,
         tests_per_line=len(config.shear.normal_stresses) * config.shear.repeats,
+        strength=target.strength,
     )
 
 
 class YadeEvaluator:
-    """evaluate(points): every test of every point in one executor batch, then one fit each."""
+    """evaluate(points[, replicates]): every test of every point in one executor batch, then
+    one fit each.  Replicate r of a point is its line with the r-th next block of seeds
+    (shear.seed + r * repeats, ...): the calibrator asks for one when a line is too noisy."""
 
     def __init__(self, config: Config, store: RunStore, executor: Executor):
         self.config = config
@@ -103,10 +115,17 @@ class YadeEvaluator:
         self.lines: dict[tuple, LineRun] = {}
         self.failures: Counter[str] = Counter()
 
-    def __call__(self, points: list[dict[str, float]]) -> list[LineEvaluation]:
+    def __call__(
+        self, points: list[dict[str, float]], replicates: list[int] | None = None
+    ) -> list[LineEvaluation]:
         self.batches += 1
-        configs = [self.config.with_material(**point) for point in points]
-        tests = [test for config in configs for test in design(config)]
+        replicates = replicates or [0] * len(points)
+        repeats = self.config.shear.repeats
+        tests = [
+            dataclasses.replace(test, seed=test.seed + replicate * repeats)
+            for point, replicate in zip(points, replicates, strict=True)
+            for test in design(self.config.with_material(**point))
+        ]
         progress = Progress(len(tests), f"batch {self.batches} ({len(points)} failure lines)")
         try:
             records = self.executor.map(
@@ -117,9 +136,10 @@ class YadeEvaluator:
         self.failures.update(r.result["status"] for r in records if not r.ok)
         per_line = len(tests) // len(points)
         evaluations = []
-        for index, point in enumerate(points):
+        for index, (point, replicate) in enumerate(zip(points, replicates, strict=True)):
             line = fit_records(records[index * per_line:(index + 1) * per_line])
-            self.lines[_point_key(point)] = line
+            if replicate == 0:
+                self.lines[_point_key(point)] = line
             evaluations.append(self._measure(line))
         return evaluations
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -66,20 +67,39 @@ def calibrate(config: Path, out: Path, jobs):
 
 
 def _summary(outcome: Outcome, out: Path) -> None:
+    """Value, interval and identification of every parameter; never a "+/- nan"."""
     click.echo(f"status: {outcome.status.name} (exit {outcome.exit_code})")
-    click.echo("Jacobian d(macro)/d(parameter):")
+    model = outcome.model
+    noise = model["noise_sd_pa"]
+    click.echo(
+        f"model: {model['n_tests']} shear tests ({model['effective_tests']:.0f} near the "
+        f"calibrated point), {model['strength']} strength"
+        + (f", noise {noise:.3g} Pa per test" if math.isfinite(noise) else "")
+    )
+    click.echo("Jacobian d(macro)/d(parameter) at the calibrated point:")
     names = outcome.jacobian_columns
     click.echo("  " + " " * 10 + "".join(f"{name:>20}" for name in names))
     for row, values in zip(outcome.jacobian_rows, outcome.jacobian, strict=True):
-        click.echo(f"  {row:<10}" + "".join(f"{value:>20.4g}" for value in values))
-    for name in outcome.no_effect:
-        click.echo(f"  {name}: no measurable effect")
-    click.echo("parameters:")
-    for name, value in outcome.parameters.items():
-        click.echo(f"  {name} = {value:.6g} +/- {outcome.parameter_se[name]:.2g}")
+        shown = (f"{value:>20.4g}" if math.isfinite(value) else f"{'-':>20}" for value in values)
+        click.echo(f"  {row:<10}" + "".join(shown))
+    click.echo("parameters (95% interval of the value that matches the target exactly):")
+    for report in outcome.identification.parameters:
+        click.echo(f"  {report.name} = {report.value:.6g}: {report.interval()}, {report.note}")
+    for valley in outcome.identification.valleys:
+        click.echo(f"  trade-off: {valley.describe()}")
     click.echo(
-        f"phi = {outcome.phi_deg:.2f} +/- {outcome.phi_se_deg:.2f} deg, "
-        f"c = {outcome.c_pa:.0f} +/- {outcome.c_se_pa:.0f} Pa, "
-        f"{outcome.n_simulations} shear tests"
+        f"phi = {_plus_minus(outcome.phi_deg, outcome.phi_se_deg, '.2f')} deg, "
+        f"c = {_plus_minus(outcome.c_pa, outcome.c_se_pa, '.0f')} Pa at the calibrated point "
+        f"(local model), {outcome.n_simulations} shear tests"
     )
+    if outcome.caveat:
+        click.echo(outcome.caveat)
     click.echo(f"results in {out}")
+
+
+def _plus_minus(value: float, se: float, spec: str) -> str:
+    if not math.isfinite(value):
+        return "unknown"
+    if not math.isfinite(se):
+        return f"{value:{spec}} (no standard error: too few tests)"
+    return f"{value:{spec}} +/- {se:{spec}}"
