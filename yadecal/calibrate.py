@@ -251,7 +251,6 @@ class _Run:
         self.spent = 0
         self.iterations: list[dict] = []
         self.radius = TRUST_RADIUS
-        self.step_size = TRUST_RADIUS  # largest scaled change of the last step
 
     # -- evaluations -------------------------------------------------------------------------
 
@@ -352,12 +351,17 @@ class _Run:
             return self.stages[0]
         return self.stages[0] if PHI in self._off_target(values) else self.stages[1]
 
-    def _rank(self, point: dict[str, float]) -> tuple[bool, float]:
-        """How good a point is on the model centred at it: within tolerance first, then by the
-        error of the current stage (staged may leave phi to match c, and come back to it)."""
+    def _compare(self, point: dict[str, float]) -> tuple[tuple, tuple]:
+        """How good a new point and the best point are, both on one model centred at the new
+        point (all tests, so noise shared by the two does not decide): within tolerance first,
+        then by the error of the current stage (staged may leave phi to match c)."""
         fit = self._fit(point)
-        values = fit.macros(fit.center)
-        return bool(self._off_target(values)), self._error(self.stage, values)
+
+        def rank(u) -> tuple[bool, float]:
+            values = fit.macros(u)
+            return bool(self._off_target(values)), self._error(self.stage, values)
+
+        return rank(fit.center), rank(self._scaled(self.best_point))
 
     # -- the iteration -----------------------------------------------------------------------
 
@@ -380,14 +384,17 @@ class _Run:
         u = fit.center
         estimate, se = fit.macros(u), fit.macro_se(u)
         off = self._off_target(estimate)
-        unsure = [k for k in (PHI, C) if k not in off and not se[k] <= self.tolerance[k]]
+        unsure = [
+            k for k in (PHI, C) if k not in off and not se[k] <= self.tolerance[k] / NOISE_SIGMAS
+        ]
         if not off and unsure:
             detail = " and ".join(
-                f"{MACROS[k]} = {estimate[k]:.4g} {UNITS[k]} is within tolerance, but its "
-                f"standard error {se[k]:.3g} {UNITS[k]} is larger than the tolerance"
+                f"{MACROS[k]} = {estimate[k]:.4g} {UNITS[k]} is within tolerance, but only "
+                f"{self.tolerance[k] / se[k]:.2g} standard errors ({se[k]:.3g} {UNITS[k]}) wide"
                 for k in unsure
             )
-            return self._replicate_best(fit, se, {k: self.tolerance[k] for k in unsure}, detail)
+            wanted = {k: self.tolerance[k] / NOISE_SIGMAS for k in unsure}
+            return self._replicate_best(fit, se, wanted, detail)
         if not off:
             return self._finish(
                 Status.CONVERGED, phi=estimate[PHI], c=estimate[C],
@@ -457,16 +464,20 @@ class _Run:
         first = len(self.iterations)
         self._measure(batch)
         candidates = [first + k for k, line in enumerate(batch) if line.replicate == 0]
-        ranks = {index: self._rank(self.iterations[index]["parameters"]) for index in candidates}
-        current = self._rank(self.best_point)
-        chosen = min(ranks, key=ranks.get, default=None)
+        better = {}
+        for index in candidates:
+            new, old = self._compare(self.iterations[index]["parameters"])
+            if new < old:
+                better[index] = (new, old)
+        chosen = min(better, key=better.get, default=None)
         step_rows = [first + k for k, line in enumerate(batch) if line.kind == "step"]
-        if chosen is not None and ranks[chosen] < current:
+        if chosen is not None:
             self.best_point = dict(self.iterations[chosen]["parameters"])
             self.iterations[chosen]["accepted"] = True
+            new, old = better[chosen]
             self.log(
                 f"continuing from the {self.iterations[chosen]['kind']} point "
-                f"{self._show(self.best_point)}: error {current[1]:.3g} -> {ranks[chosen][1]:.3g}"
+                f"{self._show(self.best_point)}: error {old[1]:.3g} -> {new[1]:.3g} on the model"
             )
         for index in step_rows:
             row = self.iterations[index]
@@ -474,7 +485,7 @@ class _Run:
             if row["accepted"]:
                 self.radius = min(2 * self.radius, TRUST_RADIUS)
             else:
-                self.radius = min(self.radius, self.step_size) / 2
+                self.radius /= 2  # not to the step's length: a step of few parameters is short
                 self.log(f"step to {self._show(row['parameters'])} rejected")
         return None
 
@@ -494,14 +505,33 @@ class _Run:
             )
         return " and ".join(parts)
 
+    def _lines_for_precision(self, fit: LocalFit, wanted: dict[int, float], most: int) -> int:
+        """The fewest lines of new seeds at the best point after which the model's standard
+        error of each macro k in `wanted` is at most wanted[k]; most + 1 if more than `most`."""
+        if not math.isfinite(fit.noise_sd_pa):
+            return 1  # no residual dof yet: one more line tells the noise
+
+        def enough(lines: int) -> bool:
+            rows = [fit.center] * (lines * len(self.stresses))
+            covariance = fit.covariance_with(rows, self.stresses * lines)
+            gradient = fit.macro_gradient(fit.center)
+            se = np.sqrt(np.diag(gradient @ covariance @ gradient.T))
+            return all(se[k] <= wanted[k] for k in wanted)
+
+        if not enough(most):
+            return most + 1
+        low, high = 0, most  # enough(high), not enough(low) unless low == 0 works
+        while high - low > 1:
+            middle = (low + high) // 2
+            low, high = (low, middle) if enough(middle) else (middle, high)
+        return high
+
     def _replicate_best(self, fit, se, wanted: dict[int, float], detail) -> Outcome | None:
         """Buy precision at the best point with new seeds, if the budget can buy enough of it:
         the standard error of each macro k in `wanted` must fall to wanted[k]."""
-        factor = max((se[k] / wanted[k]) ** 2 for k in wanted)
         per_line = self.problem.tests_per_line
-        needed = math.ceil(fit.effective_tests * (factor - 1.0)) if math.isfinite(factor) else 1
-        lines = max(1, math.ceil(needed / per_line))
         left = self.problem.max_simulations - self.spent
+        lines = self._lines_for_precision(fit, wanted, left // per_line)
         if lines * per_line > left:
             return self._finish(
                 Status.NOISE_FLOOR,
@@ -627,7 +657,6 @@ class _Run:
         point = self._point(moved, self.best_point, known)
         if _key(point) in self.lines_at:
             return None
-        self.step_size = float(np.max(np.abs(step)))
         return point
 
     def _blocked(self, stage, active, jacobian, residual, u) -> str:

@@ -1,0 +1,111 @@
+"""The calibrator on a test double as noisy as the measured shear test: convergence and coverage.
+
+No YADE: tests/shear_doubles.py has the measured noise (SE of phi 1.75 deg per 8-test line),
+friction's effect saturating above 26 deg and cohesion moving c and a little phi.  From starts
+8 deg and a factor 3 in cohesion away, over many noise seeds, it counts: how runs end, whether
+the calibrated point's noise-free line is within tolerance, the shear tests used, and how often
+the reported 95% intervals of friction and cohesion contain the true values (coverage).
+
+    python3 benchmarks/calibration_noise.py [--seeds 20] [--method joint]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from collections import Counter
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from tests.shear_doubles import (  # noqa: E402
+    STARTS,
+    TRUTH,
+    NoisyShearDouble,
+    noisy_problem,
+    response,
+)
+from yadecal.calibrate import Status, calibrate  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def one_run(start: dict, seed: int, method: str, budget: int) -> dict:
+    problem = noisy_problem(start, method=method, max_simulations=budget)
+    outcome = calibrate(problem, NoisyShearDouble(seed=seed))
+    phi, c = response(outcome.parameters)
+    target = problem.target
+    reports = {r.name: r for r in outcome.identification.parameters}
+    return {
+        "status": outcome.status.name,
+        "tests": outcome.n_simulations,
+        "true_line_within_tolerance": abs(phi - target.phi_deg) <= target.phi_tol_deg
+        and abs(c - target.c_pa) <= target.c_tol_pa,
+        "true_phi_error_deg": phi - target.phi_deg,
+        "covered": {name: reports[name].low <= TRUTH[name] <= reports[name].high
+                    for name in TRUTH},
+        "identified": {name: reports[name].identified for name in TRUTH},
+        "parameters": outcome.parameters,
+        "intervals": {name: [reports[name].low, reports[name].high] for name in TRUTH},
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--method", choices=("joint", "staged"), default="joint")
+    parser.add_argument("--budget", type=int, default=600)
+    args = parser.parse_args()
+    runs = [
+        {"start": s, "seed": seed, **one_run(start, seed, args.method, args.budget)}
+        for s, start in enumerate(STARTS)
+        for seed in range(args.seeds)
+    ]
+    converged = [r for r in runs if r["status"] == Status.CONVERGED.name]
+    lines = [
+        f"# calibrator on the noisy double ({args.method}, {args.seeds} seeds x "
+        f"{len(STARTS)} starts, budget {args.budget})",
+        "",
+        "| start | CONVERGED | true line in tolerance | median tests (max) | friction CI "
+        "covers | cohesion CI covers | friction identified |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for s in [*range(len(STARTS)), None]:
+        chosen = [r for r in runs if s is None or r["start"] == s]
+        tests = [r["tests"] for r in chosen]
+        name = "all" if s is None else f"{STARTS[s]['friction_deg']:g} deg, {STARTS[s]['cohesion']:g} Pa"
+
+        def share(key, part=None, rows=chosen):
+            hits = sum(bool(r[key][part] if part else r[key]) for r in rows)
+            return f"{hits}/{len(rows)}"
+
+        ended = sum(r["status"] == Status.CONVERGED.name for r in chosen)
+        lines.append(
+            f"| {name} | {ended}/{len(chosen)} | {share('true_line_within_tolerance')} | "
+            f"{statistics.median(tests):g} ({max(tests)}) | {share('covered', 'friction_deg')} "
+            f"| {share('covered', 'cohesion')} | {share('identified', 'friction_deg')} |"
+        )
+    statuses = Counter(r["status"] for r in runs)
+    lines += ["", "statuses: " + ", ".join(f"{k} {v}" for k, v in statuses.most_common())]
+    if converged:
+        lines.append(
+            "true phi error at the calibrated point (converged runs): median "
+            f"{statistics.median(abs(r['true_phi_error_deg']) for r in converged):.2f} deg, "
+            f"max {max(abs(r['true_phi_error_deg']) for r in converged):.2f} deg"
+        )
+    text = "\n".join(lines)
+    print(text)
+    RESULTS.mkdir(exist_ok=True)
+    stem = f"calibration_noise_{args.method}"
+    (RESULTS / f"{stem}.md").write_text(text + "\n")
+    (RESULTS / f"{stem}.json").write_text(
+        json.dumps({"command": " ".join(sys.argv), "runs": runs}, indent=1) + "\n"
+    )
+
+
+if __name__ == "__main__":
+    main()

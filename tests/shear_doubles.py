@@ -1,0 +1,107 @@
+"""TEST DOUBLE of a YADE failure-line evaluation as noisy as the measured one (design.md 6).
+
+Measured on a 600-sphere box: the standard error of phi of an 8-test line is 1.75 deg;
+dphi/dfriction is 0.56 below 26 deg and 0.25 above (it saturates); bond cohesion raises c
+(9.9 kPa of peak c at 2e5 Pa) and phi a little.  The double has that response, smooth, and
+noise on every test's tau of NOISE_REL * sigma (the spread of peak tau/sigma between seeds),
+drawn from the test's point, seed and stress only, so a resumed run sees the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from yadecal.calibration_problem import Parameter, Problem, Target, default_scale
+from yadecal.fitting import fit_failure_line
+
+STRESSES = (10e3, 20e3, 30e3, 40e3)
+NOISE_REL = 0.05  # sd of one test's tau / sigma: SE(phi) of an 8-test line about 1.75 deg
+TRUTH = {"friction_deg": 20.0, "cohesion": 6e4}
+BOUNDS = {"friction_deg": (5.0, 45.0), "cohesion": (0.0, 1e6)}
+STARTS = (  # 8 deg and a factor 3 away, on all four sides
+    {"friction_deg": 28.0, "cohesion": 1.8e5},
+    {"friction_deg": 12.0, "cohesion": 2e4},
+    {"friction_deg": 28.0, "cohesion": 2e4},
+    {"friction_deg": 12.0, "cohesion": 1.8e5},
+)
+
+
+def response(point: dict[str, float]) -> tuple[float, float]:
+    """(phi_deg, c_pa) without noise: 0.55 deg/deg at 16 deg, 0.25 at 36 deg."""
+    d = point["friction_deg"] - 26.0
+    cohesion = point.get("cohesion", 0.0)
+    phi = 35.9 + 0.4 * d - 0.0075 * d**2 + 0.8 * cohesion / 1e5
+    c = 0.05 * cohesion + 15.0 * d
+    return phi, c
+
+
+@dataclass
+class Line:
+    """Stands in for calibration_run.LineEvaluation."""
+
+    phi_deg: float
+    c_pa: float
+    phi_se_deg: float
+    c_se_pa: float
+    n_tests: int
+    tests: list
+
+    def to_dict(self) -> dict:
+        return {"tests": self.tests}
+
+
+def _rng(*numbers: float) -> np.random.Generator:
+    return np.random.default_rng(zlib.crc32(struct.pack(f"{len(numbers)}d", *numbers)))
+
+
+class NoisyShearDouble:
+    """evaluate(points[, replicates]) with `repeats` tests per stress; counts what it runs."""
+
+    def __init__(self, seed: int = 0, repeats: int = 2, noise_rel: float = NOISE_REL):
+        self.seed, self.repeats, self.noise_rel = seed, repeats, noise_rel
+        self.n_tests = 0
+        self.points: list[dict] = []
+
+    def line(self, point: dict[str, float], replicate: int = 0) -> Line:
+        phi, c = response(point)
+        tests = []
+        for sigma in STRESSES:
+            for repeat in range(self.repeats):
+                seed = 1 + replicate * self.repeats + repeat
+                noise = _rng(self.seed, seed, sigma, *sorted(point.values())).standard_normal()
+                tau = math.tan(math.radians(phi)) * sigma + c + self.noise_rel * sigma * noise
+                tests.append({
+                    "normal_stress_pa": sigma, "seed": seed, "status": "ok",
+                    "peak_shear_stress_pa": tau, "residual_shear_stress_pa": tau,
+                })
+        fit = fit_failure_line([t["normal_stress_pa"] for t in tests],
+                               [t["peak_shear_stress_pa"] for t in tests])
+        return Line(fit.phi_deg, fit.c_pa, fit.phi_se_deg, fit.c_se_pa, len(tests), tests)
+
+    def __call__(self, points, replicates=None):
+        replicates = replicates or [0] * len(points)
+        lines = [self.line(p, r) for p, r in zip(points, replicates, strict=True)]
+        self.points += [dict(p) for p in points]
+        self.n_tests += sum(line.n_tests for line in lines)
+        return lines
+
+
+def noisy_problem(
+    start: dict[str, float], method: str = "joint", max_simulations: int = 600,
+    repeats: int = 2, phi_tol_deg: float = 1.0, c_tol_fraction: float = 0.15,
+) -> Problem:
+    """Friction and (log-scaled) cohesion toward the noise-free line of TRUTH."""
+    phi, c = response(TRUTH)
+    parameters = tuple(
+        Parameter(name, start[name], *BOUNDS[name], default_scale(name, *BOUNDS[name]))
+        for name in TRUTH
+    )
+    return Problem(
+        parameters, Target(phi, c, phi_tol_deg, c_tol_fraction * c), method=method,
+        max_simulations=max_simulations, tests_per_line=repeats * len(STRESSES),
+    )
