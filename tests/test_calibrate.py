@@ -589,7 +589,10 @@ def test_a_journal_with_a_torn_last_line_resumes(tmp_path, cli_doubles):
     path.write_text("".join(kept) + last[: len(last) // 2])  # kill -9 during the last write
     again = run_calibrate(tmp_path, out)
     assert again.exit_code == 0, again.output
-    assert cli_doubles[1].points == [json.loads(last)["point"]]  # only the lost line again
+    lost = json.loads(last)["point"]
+    replicate = int(lost.pop("replicate", 0))
+    assert cli_doubles[1].points == [lost]  # only the lost line again
+    assert cli_doubles[1].replicates == [replicate]
     assert path.read_text() == full
 
 

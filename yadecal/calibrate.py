@@ -331,9 +331,16 @@ class _Run:
         return point
 
     def _fit(self, point: dict[str, float]) -> LocalFit:
+        """The model centred at `point`.  Its locality is LOCALITY, or the distance to the
+        n-th nearest other point measured if that is larger: after a long step the model still
+        has the n + 1 points a local linear model of n parameters needs."""
+        center = self._scaled(point)
+        distances = sorted({float(np.linalg.norm(u - center)) for u in self.rows_u})
+        others = [d for d in distances if d > 0]
+        reach = others[min(len(self.names), len(others)) - 1] if others else 0.0
         return fit_local_model(
             np.array(self.rows_u), np.array(self.rows_sigma), np.array(self.rows_tau),
-            self._scaled(point),
+            center, locality=max(LOCALITY, reach),
         )
 
     def _residual(self, values: np.ndarray) -> np.ndarray:

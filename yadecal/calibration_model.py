@@ -16,10 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-LOCALITY = 0.25  # scaled distance at which a test's weight falls to exp(-1/2)
+LOCALITY = 0.15  # scaled distance at which a test's weight falls to exp(-1/2)
 RELATIVE_NOISE_FLOOR = 1e-9  # a noise-free double still gets finite, tiny standard errors
 MIN_SPREAD = 1e-9  # a parameter the weighted tests do not vary is not in the model
 CURVATURE_SIGMAS = 2.0  # a quadratic term stays only when this many standard errors from 0
+LEVEL_SHRINK = 4.0  # tests' worth of the pooled noise mixed into each normal stress's own
 DEG = 180.0 / math.pi
 
 
@@ -38,9 +39,11 @@ class LocalFit:
     sigma_ref: float
     coefficients: np.ndarray
     covariance: np.ndarray
-    gram: np.ndarray  # X^T W X, to predict the covariance after more tests
+    gram: np.ndarray  # X^T W X and X^T L W X: the sandwich, to predict the covariance
+    meat: np.ndarray  # after more tests (L: locality weights, W: L times the level precision)
+    level_precision: dict[float, float]  # weight of a test at each normal stress (noise grows)
     noise_sd_pa: float  # standard deviation of one test's tau; nan without residual dof
-    dof: int
+    dof: float  # sum of the locality weights minus the coefficients
     n_tests: int
     effective_tests: float  # sum of the locality weights
 
@@ -108,11 +111,14 @@ class LocalFit:
         This is what the replication decision compares: the design that shrinks the
         uncertainty that matters most, before a test of it is spent.
         """
-        extra = np.zeros_like(self.gram)
+        gram, meat = self.gram.copy(), self.meat.copy()
         for u, sigma in zip(u_rows, sigma_rows, strict=True):
             row = self._row(u, sigma / self.sigma_ref)
-            extra += _locality_weight(np.asarray(u) - self.center) * np.outer(row, row)
-        return self.noise_sd_pa**2 * np.linalg.pinv(self.gram + extra)
+            locality = _locality_weight(np.asarray(u) - self.center)[0]
+            weight = locality * self.level_precision.get(float(sigma), 1.0)
+            gram += weight * np.outer(row, row)
+            meat += locality * weight * np.outer(row, row)
+        return _sandwich(gram, meat, self.noise_sd_pa**2)
 
 
 def _locality_weight(du: np.ndarray, locality: float = LOCALITY) -> np.ndarray:
@@ -156,8 +162,10 @@ def fit_local_model(
     for j in columns:
         if rank(columns, [*curved, j]) == rank(columns, curved) + 2:
             curved.append(j)
+    level_precision = _level_precision(sigma, tau, weights, design(columns, curved))
+    precision = np.array([level_precision[float(level)] for level in sigma])
     while True:
-        fit = _weighted_fit(design(columns, curved), tau, weights)
+        fit = _weighted_fit(design(columns, curved), tau, weights, precision)
         coefficients, covariance = fit[0], fit[1]
         half, m = len(coefficients) // 2, len(columns)
         weakest = None
@@ -170,7 +178,7 @@ def fit_local_model(
         if weakest is None:
             break
         curved.remove(weakest[1])
-    coefficients, covariance, variance, gram, dof = fit
+    coefficients, covariance, variance, gram, meat, dof = fit
     return LocalFit(
         center=center,
         columns=tuple(columns),
@@ -179,21 +187,61 @@ def fit_local_model(
         coefficients=coefficients,
         covariance=covariance,
         gram=gram,
+        meat=meat,
+        level_precision=level_precision,
         noise_sd_pa=math.sqrt(variance),
         dof=dof,
         n_tests=len(tau),
-        effective_tests=float(np.sum(weights)),
+        effective_tests=float(np.sum(_locality_weight(du, locality))),
     )
 
 
-def _weighted_fit(x: np.ndarray, tau: np.ndarray, weights: np.ndarray):
-    """Coefficients, their covariance, the noise variance, X^T W X and the residual dof."""
+def _level_precision(sigma, tau, weights, x) -> dict[float, float]:
+    """Relative weight of a test at each normal stress, from the residuals there.
+
+    The spread of tau grows with sigma (stick-slip drops scale with it); weighting each stress
+    by its own noise keeps the intervals honest.  Each level's variance is shrunk toward the
+    pooled one by LEVEL_SHRINK tests' worth, so a level with few tests is not trusted alone.
+    """
+    levels = sorted({float(level) for level in sigma})
+    coefficients, _, variance, _, _, dof = _weighted_fit(x, tau, weights, np.ones_like(tau))
+    if not (math.isfinite(variance) and variance > 0):
+        return dict.fromkeys(levels, 1.0)
+    squared = (tau - x @ coefficients) ** 2 * float(np.sum(weights)) / dof
+    pooled = float(np.sum(weights * squared) / np.sum(weights))
+    precision = {}
+    for level in levels:
+        at = sigma == level
+        n = float(np.sum(weights[at]))
+        own = float(np.sum(weights[at] * squared[at])) / n if n > 0 else pooled
+        shrunk = (n * own + LEVEL_SHRINK * pooled) / (n + LEVEL_SHRINK)
+        precision[level] = pooled / shrunk if shrunk > 0 else 1.0
+    return precision
+
+
+def _weighted_fit(x: np.ndarray, tau: np.ndarray, locality: np.ndarray, precision: np.ndarray):
+    """Coefficients, their covariance, the noise variance, the sandwich's two matrices and the
+    residual dof.
+
+    The locality weights say how much a test should count, not how noisy it is (a far test is
+    as noisy as a near one), so the covariance is the sandwich (X'WX)^-1 X'LWX (X'WX)^-1 s^2
+    and the noise comes from the locality-weighted residuals over sum(L) - p dof; `precision`
+    (the level weights) is the inverse of a test's relative noise variance.
+    """
+    weights = locality * precision
     root = np.sqrt(weights)
     a = x * root[:, None]
     coefficients = np.linalg.lstsq(a, tau * root, rcond=None)[0]
     residual = tau - x @ coefficients
-    dof = len(tau) - x.shape[1]
+    dof = float(np.sum(locality)) - x.shape[1]
     floor = (RELATIVE_NOISE_FLOOR * float(np.sqrt(np.mean(tau**2)))) ** 2
-    variance = max(float(np.sum(weights * residual**2)) / dof, floor) if dof > 0 else math.nan
+    squared = float(np.sum(weights * residual**2))
+    variance = max(squared / dof, floor) if dof >= 1 else math.nan
     gram = a.T @ a
-    return coefficients, variance * np.linalg.pinv(gram), variance, gram, dof
+    meat = (a * np.sqrt(locality)[:, None]).T @ (a * np.sqrt(locality)[:, None])
+    return coefficients, _sandwich(gram, meat, variance), variance, gram, meat, dof
+
+
+def _sandwich(gram: np.ndarray, meat: np.ndarray, variance: float) -> np.ndarray:
+    inverse = np.linalg.pinv(gram)
+    return variance * inverse @ meat @ inverse

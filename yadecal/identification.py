@@ -106,6 +106,8 @@ def identify(
     interval = {i: whole[i] for i in range(len(parameters))}
     identified: set[int] = set()
     valleys: list[Valley] = []
+    for i in columns:
+        notes[i] = "not identified: too few tests to estimate their noise"
     if columns and fit is not None and math.isfinite(fit.noise_sd_pa):
         center = fit.center
         scaled = fit.jacobian()[:, columns] / tolerances[:, None]
