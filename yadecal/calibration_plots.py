@@ -9,7 +9,7 @@ from matplotlib.figure import Figure
 from yadecal.calibrate import Target
 from yadecal.store import write_atomic
 
-MARKERS = {"start": "s", "sensitivity": "^", "remeasure": "v", "step": "o", "rejected step": "x"}
+MARKERS = {"start": "s", "perturbation": "^", "replicate": "v", "step": "o", "rejected step": "x"}
 
 
 def _category(iteration: dict) -> str:
