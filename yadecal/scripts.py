@@ -38,6 +38,7 @@ class Protocol:
     shear_max_speed: float = 0.02
     check_every: int = 200
     servo_tune_every: int = 10
+    servo_integral_steps: int = 200  # integral time of the lid servo during shear, steps
     explosion_factor: float = 10.0
 
     @classmethod
