@@ -66,8 +66,9 @@ def jobs_option(function):
 
 def normal_stress_option(required: bool, help: str):
     return click.option(
+        # No default=None: since click 8.3 an explicit None satisfies required=True.
         "--normal-stress", type=click.FloatRange(min=0, min_open=True), required=required,
-        default=None, callback=_check_finite, help=help,
+        callback=_check_finite, help=help,
     )
 
 
