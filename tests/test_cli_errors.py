@@ -87,7 +87,7 @@ def fake_engine(monkeypatch):
 
 
 def test_every_bad_config_names_its_expected_key():
-    assert len(BAD_CONFIGS) >= 50
+    assert len(BAD_CONFIGS) >= 90
     keys = [expected_key(path) for path in BAD_CONFIGS]
     assert "(file)" in keys
 
@@ -301,3 +301,162 @@ def test_disk_full_is_one_line_and_says_what_is_kept(tmp_path, fake_engine, monk
     assert result.exit_code == 1
     line = one_line(result.output)
     assert "disk full" in line and "finished tests are kept" in line
+
+
+# Issue 11, item 5: malformed values that used to end in a traceback, a usage text or a
+# stale lock. Each is one line, exit 2, the option or key named, nothing written.
+
+CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f]")  # what a terminal would act on
+
+
+@pytest.fixture
+def no_line(monkeypatch):
+    """Like no_run, for the whole-line mode of `shear`."""
+    def fake_line(*args, **kwargs):
+        raise RanYade(args)
+
+    monkeypatch.setattr(shear_module, "run_failure_line", fake_line)
+
+
+def assert_input_error(result, name: str, out: Path | None = None) -> str:
+    assert result.exit_code == 2, result.output
+    line = one_line(result.output)
+    assert name in line, line
+    assert not CONTROL.search(result.output.rstrip("\n")), repr(result.output)
+    if out is not None:
+        assert not out.exists(), sorted(out.rglob("*"))  # no .yadecal.lock either
+    return line
+
+
+@pytest.mark.parametrize("value", ["nan", "-nan", "inf", "1e309", "-inf", "0", "-1", "abc"])
+def test_normal_stress_option_must_be_finite_and_positive(value, tmp_path, fake_engine, no_run):
+    out = tmp_path / "out"
+    for command in (["shear", TINY, "--out", out], ["render", TINY]):
+        result = invoke(*command, "--normal-stress", value)
+        assert_input_error(result, "--normal-stress", out)
+    assert no_run == []
+
+
+@pytest.mark.parametrize("value", [str(2**70), str(10**9 + 1), "-1", str(10**400)])
+def test_seed_option_is_bounded(value, tmp_path, fake_engine, no_run):
+    out = tmp_path / "out"
+    for command in (["shear", TINY, "--out", out], ["render", TINY]):
+        result = invoke(*command, "--normal-stress", "1e4", "--seed", value)
+        assert_input_error(result, "--seed", out)
+    assert no_run == []
+
+
+@pytest.mark.parametrize("command", ["shear", "calibrate", "campaign"])
+def test_jobs_option_is_bounded(command, tmp_path, fake_engine, no_run, no_line):
+    out = tmp_path / "out"
+    result = invoke(command, TINY, "--jobs", str(10**6), "--out", out)
+    assert_input_error(result, "--jobs", out)
+
+
+@pytest.mark.parametrize("command", ["shear", "calibrate", "campaign"])
+@pytest.mark.parametrize("out", ["a" * 4000, "a" * 300, "/".join(["abc"] * 1400)],
+                         ids=["4000_chars", "300_char_name", "5600_char_path"])
+def test_out_the_file_system_refuses_is_an_input_error(command, out, tmp_path, monkeypatch,
+                                                        fake_engine, no_run, no_line):
+    monkeypatch.chdir(tmp_path)
+    result = invoke(command, TINY, "--out", out)
+    assert_input_error(result, "--out")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_out_of_4000_characters_through_a_real_process(tmp_path):
+    done = yadecal("shear", TINY, "--normal-stress", "1e4", "--out", tmp_path / ("a" * 4000))
+    assert done.returncode == 2, done
+    assert done.stdout == ""
+    assert "--out" in one_line(done.stderr)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_normal_stress_nan_through_a_real_process_leaves_no_lock(tmp_path):
+    out = tmp_path / "out"
+    done = yadecal("shear", TINY, "--normal-stress", "nan", "--out", out)
+    assert done.returncode == 2, done
+    assert "--normal-stress" in one_line(done.stderr)
+    assert not out.exists()
+
+
+def test_usage_mistakes_are_one_line(tmp_path, no_run):
+    for args in (["shear"], ["shear", TINY, "--no-such-option"], ["no-such-command"],
+                 ["render", TINY], ["shear", TINY, "--jobs", "many"]):
+        result = invoke(*args)
+        assert result.exit_code == 2, (args, result.output)
+        assert "--help" in one_line(result.output)
+
+
+def generated(tmp_path: Path, name: str, **changes) -> Path:
+    """The tiny config with some [shear] or [box] values written verbatim."""
+    text = TINY.read_text()
+    for key, value in changes.items():
+        text = re.sub(rf"(?m)^{key} = .*$", f"{key} = {value}", text)
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return path
+
+
+def test_forty_thousand_normal_stresses_stop_at_once(tmp_path, no_run, no_line):
+    """They took 21 s to check for duplicates (quadratic), then tried to run 40,000 tests."""
+    values = ", ".join(str(1000 + i) for i in range(40_000))
+    path = generated(tmp_path, "many", normal_stresses=f"[{values}]")
+    out = tmp_path / "out"
+    result = invoke("shear", path, "--out", out)
+    assert_input_error(result, f"{path}: shear.normal_stresses: ", out)
+    assert "got 40000 values" in result.output
+
+
+def test_integer_beyond_the_raised_digit_limit(tmp_path, no_run):
+    path = generated(tmp_path, "digits", seed="9" * 100_001)
+    out = tmp_path / "out"
+    limit = sys.get_int_max_str_digits()
+    result = invoke("shear", path, "--normal-stress", "1e4", "--out", out)
+    assert_input_error(result, f"{path}: (file): invalid TOML: an integer of more than", out)
+    assert sys.get_int_max_str_digits() == limit
+
+
+def test_integer_over_4300_digits_is_named_and_the_limit_restored(tmp_path, no_run):
+    path = generated(tmp_path, "digits", seed="9" * 5000)
+    limit = sys.get_int_max_str_digits()
+    result = invoke("render", path, "--normal-stress", "1e4")
+    line = assert_input_error(result, f"{path}: shear.seed: ")
+    assert "an integer of 5000 digits" in line
+    assert sys.get_int_max_str_digits() == limit
+
+
+@pytest.mark.parametrize("depth", [3000, 100_000])
+def test_deeply_nested_arrays(depth, tmp_path, no_run):
+    path = generated(tmp_path, "nested", seed="[" * depth + "]" * depth)
+    out = tmp_path / "out"
+    result = invoke("shear", path, "--normal-stress", "1e4", "--out", out)
+    assert_input_error(result, f"{path}: (file): invalid TOML: ", out)
+
+
+ESCAPING = sorted(path for path in BAD_CONFIGS if any(
+    word in path.stem for word in ("newline", "escape", "tab_in", "bidi", "separator", "nul_in")))
+
+
+@pytest.mark.parametrize("path", ESCAPING, ids=lambda path: path.stem)
+def test_control_characters_are_printed_escaped_by_a_real_process(path, tmp_path):
+    done = yadecal("render", path, "--normal-stress", "1e4")
+    assert done.returncode == 2, done
+    assert not CONTROL.search(done.stderr.rstrip("\n")), repr(done.stderr)
+    assert not re.search("[\u2028\u2029\u202a-\u202e]", done.stderr), repr(done.stderr)
+    assert f"{path}: {expected_key(path)}: " in one_line(done.stderr)
+
+
+def test_control_characters_in_a_path_are_printed_escaped(tmp_path, no_run):
+    path = tmp_path / "bad\x1b]0;title\x07\nname.toml"
+    result = invoke("render", path, "--normal-stress", "1e4")
+    line = assert_input_error(result, "(file): cannot read")
+    assert "bad\\x1b]0;title\\x07\\nname.toml" in line
+    result = invoke("status", tmp_path / "no\nstore")
+    assert "no\\nstore" in assert_input_error(result, "no run store")
+
+
+def test_escaping_corpus_covers_the_reported_cases():
+    stems = {path.stem for path in ESCAPING}
+    assert {"86_newline_in_key", "87_escape_sequence_in_key"} <= stems
+    assert len(BAD_CONFIGS) >= 90

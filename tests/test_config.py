@@ -1,5 +1,6 @@
 import json
 import pickle
+import time
 import tomllib
 from pathlib import Path
 
@@ -13,6 +14,7 @@ from yadecal.config import (
     ParameterRange,
     load_config,
     parse_config,
+    printable,
 )
 
 BAD_CONFIGS = sorted((Path(__file__).parent / "bad_configs").glob("*.toml"))
@@ -171,7 +173,7 @@ def test_unreadable_file_is_reported_on_file_key(tmp_path):
 
 
 def test_corpus_is_large_enough():
-    assert len(BAD_CONFIGS) >= 35
+    assert len(BAD_CONFIGS) >= 90
 
 
 @pytest.mark.parametrize("path", BAD_CONFIGS, ids=lambda path: path.stem)
@@ -183,7 +185,38 @@ def test_bad_config_names_the_key(path):
     with pytest.raises(ConfigError) as caught:
         load_config(path)
     err = caught.value
-    assert err.key == header["expect"]
+    assert printable(err.key) == header["expect"]  # the header holds the key as printed
     assert str(err).startswith(f"{path}: ")
     assert "\n" not in str(err)
     assert header.get("message", "") in err.message
+
+
+def test_distinct_values_are_checked_in_linear_time():
+    """A list scan per value took 21 s for 40,000 normal stresses; this would take hours."""
+    from yadecal.config import _POSITIVE, _Invalid, _NumberList
+
+    check = _NumberList(_POSITIVE, 10**6)
+    values = [1.0 + i for i in range(200_000)]
+    started = time.perf_counter()
+    assert len(check(values, "k")) == 200_000
+    with pytest.raises(_Invalid, match="got 1 twice"):
+        check(values + [1], "k")
+    assert time.perf_counter() - started < 5
+
+
+def test_printable_escapes_what_a_terminal_would_act_on():
+    assert printable("box.length") == "box.length"
+    assert printable("a\nb\x1b]0;t\x07\tc\u202e\u2028\x00é") == (
+        "a\\nb\\x1b]0;t\\x07\\tc\\u202e\\u2028\\x00é")
+    err = ConfigError("f\n.toml", "shear.se\ned", "got '\x1b'")
+    assert str(err) == "f\\n.toml: shear.se\\ned: got '\\x1b'"
+
+
+@pytest.mark.parametrize("value", [0, 9, 10, 99, 100, 10**20 - 1, 10**20, -(10**400), 2**70,
+                                   16**4000 - 1], ids=lambda value: f"{value.bit_length()}_bits")
+def test_integers_are_shown_without_str(value):
+    from yadecal.config import _digits, _show
+
+    digits = len(str(abs(value))) if abs(value) < 10**4000 else 4817
+    assert _digits(value) == digits
+    assert _show(value) == (str(value) if digits <= 20 else f"an integer of {digits} digits")
