@@ -77,7 +77,8 @@ def main() -> None:
     for s in [*range(len(STARTS)), None]:
         chosen = [r for r in runs if s is None or r["start"] == s]
         tests = [r["tests"] for r in chosen]
-        name = "all" if s is None else f"{STARTS[s]['friction_deg']:g} deg, {STARTS[s]['cohesion']:g} Pa"
+        start = STARTS[s] if s is not None else None
+        name = f"{start['friction_deg']:g} deg, {start['cohesion']:g} Pa" if start else "all"
 
         def share(key, part=None, rows=chosen):
             hits = sum(bool(r[key][part] if part else r[key]) for r in rows)

@@ -19,8 +19,8 @@ import numpy as np
 LOCALITY = 0.15  # scaled distance at which a test's weight falls to exp(-1/2)
 RELATIVE_NOISE_FLOOR = 1e-9  # a noise-free double still gets finite, tiny standard errors
 MIN_SPREAD = 1e-9  # a parameter the weighted tests do not vary is not in the model
-CURVATURE_SIGMAS = 2.0  # a quadratic term stays only when this many standard errors from 0
-LEVEL_SHRINK = 4.0  # tests' worth of the pooled noise mixed into each normal stress's own
+CURVATURE_SIGMAS = 3.0  # a quadratic term stays only when this many standard errors from 0
+LEVEL_SHRINK = 8.0  # tests' worth of the pooled noise mixed into each normal stress's own
 DEG = 180.0 / math.pi
 
 
@@ -76,7 +76,7 @@ class LocalFit:
     def macro_se(self, u) -> np.ndarray:
         return np.sqrt(np.clip(np.diag(self.macro_covariance(u)), 0.0, None))
 
-    def _jacobian_rows(self) -> tuple[np.ndarray, np.ndarray]:
+    def jacobian_maps(self) -> tuple[np.ndarray, np.ndarray]:
         """Linear maps from the coefficients to the phi and c rows of the Jacobian at the centre."""
         m, p = len(self.columns), len(self.coefficients)
         half = p // 2  # index of b0
@@ -90,7 +90,7 @@ class LocalFit:
     def jacobian(self) -> np.ndarray:
         """d(phi_deg, c_pa)/du at the centre; nan in the columns of parameters not in the model."""
         jacobian = np.full((2, self.n_parameters), np.nan)
-        phi_map, c_map = self._jacobian_rows()
+        phi_map, c_map = self.jacobian_maps()
         jacobian[0, list(self.columns)] = phi_map @ self.coefficients
         jacobian[1, list(self.columns)] = c_map @ self.coefficients
         return jacobian
@@ -99,7 +99,7 @@ class LocalFit:
         """Standard errors of jacobian(), from this fit's covariance or a predicted one."""
         covariance = self.covariance if covariance is None else covariance
         se = np.full((2, self.n_parameters), np.nan)
-        for row, linear in enumerate(self._jacobian_rows()):
+        for row, linear in enumerate(self.jacobian_maps()):
             se[row, list(self.columns)] = np.sqrt(
                 np.clip(np.diag(linear @ covariance @ linear.T), 0.0, None)
             )

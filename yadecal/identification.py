@@ -21,6 +21,7 @@ from yadecal.calibration_problem import Parameter
 CONFIDENCE_Z = 1.96  # 95% intervals
 IDENTIFIED_WIDTH = 0.25  # an interval narrower than this fraction of the scaled range identifies
 VALLEY_GAIN = 0.5  # moving this little (in tolerances) over a whole range: the model cannot see it
+VALLEY_SIGMAS = 2.0  # a gain within this many standard errors of 0 is not seen either
 VALLEY_SHARE = 0.3  # a parameter with this share of a blind direction is not identified
 VALLEY_CORRELATION = 0.9  # estimates this correlated trade off along a valley
 
@@ -112,7 +113,11 @@ def identify(
         center = fit.center
         scaled = fit.jacobian()[:, columns] / tolerances[:, None]
         left, gains, right = np.linalg.svd(scaled, full_matrices=True)
-        seen = [k for k, gain in enumerate(gains) if gain >= VALLEY_GAIN]
+        noise = _gain_se(fit, columns, tolerances, left, right[:len(gains)])
+        seen = [
+            k for k, gain in enumerate(gains)
+            if gain >= max(VALLEY_GAIN, VALLEY_SIGMAS * noise[k])
+        ]
         blind = right[len(seen):]  # rows: directions in u the model cannot see
         inverse = right[seen].T @ np.diag(1.0 / gains[seen]) @ left[:, seen].T
         residual = (fit.macros(center) - target) / tolerances
@@ -152,6 +157,20 @@ def identify(
     return Identification(reports, tuple(valleys))
 
 
+def _gain_se(fit: LocalFit, columns, tolerances, left, right) -> np.ndarray:
+    """Standard error of each singular value of the scaled Jacobian, from the model: two
+    parameters that move (phi, c) alike leave a second gain that is only noise."""
+    positions = [fit.columns.index(j) for j in columns]
+    maps = [linear[positions] for linear in fit.jacobian_maps()]  # rows: phi, c
+    se = []
+    for k, direction in enumerate(right):
+        functional = sum(
+            left[r, k] / tolerances[r] * (direction @ maps[r]) for r in range(len(maps))
+        )
+        se.append(math.sqrt(max(float(functional @ fit.covariance @ functional), 0.0)))
+    return np.array(se)
+
+
 def _valleys(parameters, columns, root, blind, covariance, names) -> list[Valley]:
     """Blind directions shared by two or more parameters, then strongly correlated pairs."""
     def physical(k: int, step: float) -> float:
@@ -168,9 +187,11 @@ def _valleys(parameters, columns, root, blind, covariance, names) -> list[Valley
                 None,
             ))
     sd = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+    unseen = {k for direction in blind for k in range(len(columns))
+              if abs(direction[k]) > VALLEY_SHARE}
     for a in range(len(columns)):
         for b in range(a + 1, len(columns)):
-            if sd[a] == 0 or sd[b] == 0:
+            if sd[a] == 0 or sd[b] == 0 or {a, b} & unseen:
                 continue
             correlation = float(covariance[a, b] / (sd[a] * sd[b]))
             if abs(correlation) >= VALLEY_CORRELATION:

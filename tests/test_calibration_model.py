@@ -1,0 +1,219 @@
+"""The local model, the replication decision and the identification report, on cases that
+could fail: a known linear truth, a curvature that is or is not there, a blind direction."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.shear_doubles import STARTS, TRUTH, NoisyShearDouble, noisy_problem
+from yadecal.calibrate import Parameter, Problem, Status, Target, calibrate
+from yadecal.calibration_model import fit_local_model
+from yadecal.calibration_problem import default_scale
+from yadecal.identification import identify
+
+STRESSES = np.array([10e3, 20e3, 30e3, 40e3])
+
+
+def linear_truth(u):
+    """tau = a + b sigma with a, b linear in two scaled parameters."""
+    a = 2000.0 + 500.0 * u[0] + 3000.0 * u[1]
+    slope = 0.6 + 0.2 * u[0] + 0.02 * u[1]
+    return a, slope
+
+
+def measured_at(points, repeats, noise_rel, seed, truth=linear_truth):
+    rng = np.random.default_rng(seed)
+    rows_u, sigma, tau = [], [], []
+    for u in points:
+        a, slope = truth(np.asarray(u))
+        for s in np.repeat(STRESSES, repeats):
+            rows_u.append(u)
+            sigma.append(s)
+            tau.append(a + slope * s + noise_rel * s * rng.standard_normal())
+    return np.array(rows_u, dtype=float), np.array(sigma), np.array(tau)
+
+
+DESIGN = [(0.5, 0.5), (0.6, 0.5), (0.5, 0.6), (0.4, 0.45)]
+
+
+def test_model_recovers_a_known_linear_truth_exactly_without_noise():
+    u, sigma, tau = measured_at(DESIGN, 1, 0.0, 0)
+    fit = fit_local_model(u, sigma, tau, np.array([0.5, 0.5]))
+    a, slope = linear_truth(np.array([0.5, 0.5]))
+    phi, c = fit.macros(fit.center)
+    assert phi == pytest.approx(math.degrees(math.atan(slope)), abs=1e-9)
+    assert c == pytest.approx(a, abs=1e-6)
+    expected = np.array([
+        [math.degrees(0.2 / (1 + slope**2)), math.degrees(0.02 / (1 + slope**2))],
+        [500.0, 3000.0],
+    ])
+    np.testing.assert_allclose(fit.jacobian(), expected, rtol=1e-7, atol=1e-6)
+    assert fit.curved == ()  # no curvature in the data, none in the model
+
+
+def test_model_standard_errors_cover_the_truth_under_measured_noise():
+    # 0.05 sigma per test (the measured spread), 200 noise draws: the 95% intervals of phi and c
+    # at the centre cover the truth in 85% or more (measured: 89% and 99%; the noise per
+    # stress is estimated from the same residuals, so a little optimism remains)
+    center = np.array([0.5, 0.5])
+    a, slope = linear_truth(center)
+    truth = np.array([math.degrees(math.atan(slope)), a])
+    z = []
+    for seed in range(200):
+        fit = fit_local_model(*measured_at(DESIGN, 2, 0.05, seed), center)
+        z.append((fit.macros(center) - truth) / fit.macro_se(center))
+    z = np.array(z)
+    assert np.all(np.sqrt(np.mean(z**2, axis=0)) < 1.3)
+    assert np.all(np.mean(np.abs(z) < 1.96, axis=0) >= 0.85)
+
+
+def test_noise_grows_with_the_normal_stress_and_the_model_weights_it():
+    u, sigma, tau = measured_at(DESIGN * 3, 2, 0.05, 1)
+    fit = fit_local_model(u, sigma, tau, np.array([0.5, 0.5]))
+    precision = [fit.level_precision[float(s)] for s in STRESSES]
+    assert precision[0] > precision[-1]  # 10 kPa tests are the quietest
+    assert fit.noise_sd_pa == pytest.approx(0.05 * np.sqrt(np.mean(STRESSES**2)), rel=0.5)
+
+
+def test_a_real_curvature_is_kept_and_an_absent_one_is_not():
+    def curved(u):
+        a, slope = linear_truth(u)
+        return a + 30000.0 * (u[0] - 0.5) ** 2, slope
+
+    points = [(0.3, 0.5), (0.4, 0.5), (0.5, 0.5), (0.6, 0.5), (0.7, 0.5), (0.5, 0.6)]
+    center = np.array([0.5, 0.5])
+    assert fit_local_model(*measured_at(points, 2, 0.01, 2, curved), center).curved == (0,)
+    assert fit_local_model(*measured_at(points, 2, 0.01, 2), center).curved == ()
+
+
+def test_more_tests_predicted_to_shrink_the_uncertainty_of_their_direction():
+    fit = fit_local_model(*measured_at(DESIGN, 1, 0.05, 3), np.array([0.5, 0.5]))
+    before = fit.jacobian_se()
+    far_along_0 = fit.covariance_with([np.array([0.7, 0.5])] * 4, STRESSES)
+    after = fit.jacobian_se(far_along_0)
+    assert after[1, 0] < 0.8 * before[1, 0]  # c's response to parameter 0 is sharpened most
+    assert after[1, 0] / before[1, 0] < after[1, 1] / before[1, 1]
+
+
+def parameters():
+    return (Parameter("friction_deg", 20.0, 5.0, 45.0),
+            Parameter("cohesion", 6e4, 0.0, 1e6, scale="log"))
+
+
+def test_identification_of_a_well_conditioned_pair():
+    u, sigma, tau = measured_at(DESIGN * 4, 2, 0.002, 4)  # a quiet scene
+    center = np.array([0.5, 0.5])
+    fit = fit_local_model(u, sigma, tau, center)
+    target = fit.macros(center)
+    point = {p.name: p.from_unit(x) for p, x in zip(parameters(), center, strict=True)}
+    report = identify(fit, parameters(), point, target, np.array([1.0, 400.0]), {})
+    assert [r.identified for r in report.parameters] == [True, True]
+    for r in report.parameters:
+        assert r.low < r.value < r.high and r.estimate == pytest.approx(r.value, rel=1e-6)
+    assert all(valley.correlation is not None for valley in report.valleys)  # nothing blind
+
+
+def test_identification_reports_a_valley_when_two_parameters_move_the_line_alike():
+    # both parameters raise a and tan(phi) in the same proportion: only their sum is seen
+    def alike(u):
+        return 2000.0 + 3000.0 * (u[0] + u[1]), 0.6 + 0.2 * (u[0] + u[1])
+
+    u, sigma, tau = measured_at(DESIGN * 4, 2, 0.002, 5, alike)  # quiet, yet blind
+    center = np.array([0.5, 0.5])
+    fit = fit_local_model(u, sigma, tau, center)
+    point = {p.name: p.from_unit(x) for p, x in zip(parameters(), center, strict=True)}
+    report = identify(fit, parameters(), point, fit.macros(center), np.array([1.0, 400.0]), {})
+    assert [r.identified for r in report.parameters] == [False, False]
+    assert len(report.valleys) == 1
+    valley = report.valleys[0]
+    assert set(valley.parameters) == {"friction_deg", "cohesion"}
+    moves = valley.direction
+    assert np.sign(moves["friction_deg"]) == -np.sign(moves["cohesion"])  # one up, one down
+    assert "goes with" in valley.describe() and "nan" not in valley.describe()
+
+
+def test_a_set_aside_parameter_is_reported_unidentified_over_its_whole_range():
+    u, sigma, tau = measured_at(DESIGN * 2, 2, 0.02, 6)
+    center = np.array([0.5, 0.5])
+    fit = fit_local_model(u, sigma, tau, center)
+    point = {p.name: p.from_unit(x) for p, x in zip(parameters(), center, strict=True)}
+    report = identify(fit, parameters(), point, fit.macros(center), np.array([1.0, 400.0]),
+                      {1: "no effect"})
+    cohesion = report.parameters[1]
+    assert not cohesion.identified and "set aside" in cohesion.note
+    assert (cohesion.low, cohesion.high) == (0.0, 1e6)
+
+
+def test_log_scale_keeps_a_perturbation_of_cohesion_a_factor_not_a_jump_to_zero():
+    assert default_scale("cohesion", 0.0, 1e6) == "log"
+    assert default_scale("friction_deg", 5.0, 45.0) == "linear"
+    assert default_scale("young", 5e7, 2e8) == "linear"  # less than two decades
+    cohesion = Parameter("cohesion", 1.5e5, 0.0, 1e6, scale="log")
+    down = cohesion.from_unit(cohesion.to_unit(1.5e5) - 0.15)
+    assert 3e4 < down < 1.5e5  # the fixed 15% of the range went to 0 (issue 14, item 2)
+    assert cohesion.from_unit(0.0) == 0.0 and cohesion.from_unit(1.0) == 1e6
+    with pytest.raises(ValueError, match="log scale needs min >= 0"):
+        Parameter("cohesion", 1.0, -1.0, 1e6, scale="log")
+
+
+# -- the replication decision, in the calibrator ------------------------------------------------
+
+
+def weak_friction_problem(max_simulations=2000):
+    """Friction moves phi by 0.1 deg per deg (the target needs 40 deg, the start is 20)."""
+    return Problem(
+        (Parameter("friction_deg", 20.0, 5.0, 45.0),),
+        Target(32.0, 0.0, 0.5, 1e9), method="joint", max_simulations=max_simulations,
+        tests_per_line=8,
+    )
+
+
+class WeakFriction(NoisyShearDouble):
+    def line(self, point, replicate=0):
+        from tests import shear_doubles
+
+        real = shear_doubles.response
+        shear_doubles.response = lambda p: (30.0 + 0.1 * (p["friction_deg"] - 20.0), 0.0)
+        try:
+            return super().line(point, replicate)
+        finally:
+            shear_doubles.response = real
+
+
+def test_a_weak_effect_is_not_set_aside_on_one_noisy_pair():
+    # a 6 deg perturbation moves phi by 0.6 deg, within the noise of the pair of lines
+    for seed in range(3):
+        double = WeakFriction(seed=seed, noise_rel=0.02)  # SE of phi of a line about 0.6 deg
+        outcome = calibrate(weak_friction_problem(), double)
+        assert outcome.status is Status.CONVERGED, outcome.message
+        assert outcome.no_effect == []
+        assert any(it["kind"] == "replicate" for it in outcome.iterations)  # tests were bought
+        friction = outcome.identification.parameters[0]
+        assert friction.low <= 40.0 <= friction.high, friction
+
+
+def test_a_parameter_without_effect_is_set_aside_only_when_that_is_certain():
+    class NoFriction(NoisyShearDouble):
+        def line(self, point, replicate=0):
+            return super().line({**point, "friction_deg": 20.0}, replicate)
+
+    messages = []
+    outcome = calibrate(weak_friction_problem(), NoFriction(seed=2, noise_rel=0.001),
+                        log=messages.append)
+    assert outcome.no_effect == ["friction_deg"]
+    assert outcome.status is Status.BLOCKED
+    setting_aside = [m for m in messages if "has no measurable effect" in m]
+    assert setting_aside and "over its whole range" in setting_aside[0]
+
+
+def test_noisy_double_converges_and_its_friction_interval_covers_the_truth_in_most_seeds():
+    # the benchmark (benchmarks/calibration_noise.py) in small: 10 seeds from one start
+    covered = converged = 0
+    for seed in range(10):
+        outcome = calibrate(noisy_problem(STARTS[0]), NoisyShearDouble(seed=seed))
+        converged += outcome.status is Status.CONVERGED
+        friction = outcome.identification.parameters[0]
+        covered += friction.low <= TRUTH["friction_deg"] <= friction.high
+        assert "nan" not in friction.interval()
+    assert converged >= 8 and covered >= 7
