@@ -49,7 +49,14 @@ def test_calibration_reaches_a_simulated_target(tmp_path):
     assert report["n_simulations"] <= data["calibration"]["max_simulations"]
     assert report["parameters"]["cohesion"] != 3e5
     final = json.loads((out / "final" / "failure_line.json").read_text())["peak"]
-    assert final["phi_deg"] == pytest.approx(report["phi_deg"])
+    assert final["phi_deg"] == pytest.approx(report["final_failure_line"]["phi_deg"])
+    # the reported phi and c are the local model's over every test near the calibrated point
+    assert abs(report["phi_deg"] - final["phi_deg"]) <= 3 * final["phi_se_deg"] + 1e-9
+    cohesion = report["identification"]["parameters"]["cohesion"]
+    low, high = cohesion["interval"]
+    assert low <= report["parameters"]["cohesion"] <= high
+    assert report["model"]["n_tests"] == report["n_simulations"] - report["model"]["n_failed"]
     for name in ("convergence.png", "iterations.csv", "final/failure_line.png"):
         assert (out / name).stat().st_size > 100
     assert "CONVERGED" in done.stdout
+    assert "nan" not in done.stdout and "95% interval" in done.stdout

@@ -750,6 +750,7 @@ class _Run:
             model={
                 "noise_sd_pa": fit.noise_sd_pa if fit else math.nan,
                 "n_tests": fit.n_tests if fit else 0,
+                "n_failed": self.spent - len(self.rows_tau),  # tests without a strength
                 "effective_tests": fit.effective_tests if fit else 0.0,
                 "strength": self.problem.strength,
             },
