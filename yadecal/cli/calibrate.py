@@ -30,9 +30,11 @@ from yadecal.journal import JournalMismatch
 def calibrate(config: Path, out: Path, jobs):
     """Calibrate the [calibration.parameters] of CONFIG until its failure line hits [target].
 
-    The start point's failure line first; then a sensitivity study (one point per
-    parameter, perturbed toward the target, same seeds) gives the Jacobian of (phi, c) and
-    the best point so far; bounded, damped Gauss-Newton steps with Broyden updates follow.
+    Every shear test feeds one local model tau = a(p) + b(p) sigma near the best point,
+    which gives phi, c, their Jacobian and standard errors. The start line first; then
+    perturbations toward the target, new seeds where the model cannot tell an effect or
+    the remaining error from the noise, and bounded Gauss-Newton steps. The summary gives
+    each parameter's 95% interval and whether it is identified.
     Every failure line is journaled in DIR/journal.jsonl and every test kept in DIR/runs:
     the same command after a crash or Ctrl-C continues where it stopped. A DIR whose journal
     was made by another config (other than executor, yade.threads, yade.timeout_s or
