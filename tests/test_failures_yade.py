@@ -14,7 +14,7 @@ from yadecal.store import RunStore
 
 pytestmark = pytest.mark.yade
 
-BOTTOM_WALL = "box(-OVERHANG, LENGTH + OVERHANG, -WALL, WIDTH + WALL, -WALL, 0.0),"
+BOTTOM_WALL = '["floor", "lower", "floor", -overhang, L + overhang, 0.0, W, -wall, 0.0],'
 
 
 def own_sample_test(**sections) -> ShearTest:
