@@ -620,3 +620,18 @@ def test_the_fingerprint_covers_every_section_but_how_tests_run():
     assert sections == set(config.to_dict()) - {"executor"} | {"yadecal"}
     assert not {"yade.timeout_s", "yade.threads", "yade.executable"} & set(fingerprint)
     assert "calibration.max_simulations" not in fingerprint
+
+
+def test_plan_runs_a_pilot_whose_lines_the_calibration_then_reuses(tmp_path, cli_doubles):
+    out = tmp_path / "Q"
+    path = write_toml(tmp_path / "calibrate.toml", quickstart_data())
+    planned = CliRunner().invoke(calibrate_command.calibrate, [str(path), "--out", str(out),
+                                                               "--plan"])
+    assert planned.exit_code == 0, planned.output
+    assert "pilot: 8 shear tests" in planned.output and "expected: about" in planned.output
+    assert cli_doubles[0].replicates == [0, 1]
+    first = run_calibrate(tmp_path, out)
+    assert first.exit_code == 0, first.output
+    start = {name: STARTS[0][name] for name in ("friction_deg", "cohesion")}
+    assert start not in cli_doubles[1].points  # the pilot's lines at the start were replayed
+    assert "replaying" in first.output

@@ -217,3 +217,32 @@ def test_noisy_double_converges_and_its_friction_interval_covers_the_truth_in_mo
         covered += friction.low <= TRUTH["friction_deg"] <= friction.high
         assert "nan" not in friction.interval()
     assert converged >= 8 and covered >= 7
+
+
+# -- the pilot and the plan ----------------------------------------------------------------------
+
+
+def pilot_of(double, problem, lines=2):
+    from yadecal.calibrate import measure_lines
+
+    start = {p.name: p.start for p in problem.parameters}
+    return measure_lines(double, None, [start] * lines, list(range(lines)))
+
+
+def test_plan_from_a_pilot_sizes_the_tests_from_the_measured_noise():
+    from yadecal.calibration_plan import make_plan
+
+    problem = noisy_problem(STARTS[0])
+    plan = make_plan(problem, pilot_of(NoisyShearDouble(seed=1), problem), jobs=2)
+    assert plan.pilot_tests == 16
+    noise = list(plan.noise_pa.values())
+    assert noise[0] < noise[-1]  # 0.05 sigma: quiet at 10 kPa, loud at 40 kPa
+    # SE(phi) of an 8-test line is about 1.75 deg (design.md 6) and c needs the most tests
+    assert 0.8 < plan.line_se[0] < 3.0
+    assert 100 < plan.tests_for_tolerance < 600 and not plan.warnings
+    lines = plan.describe(problem)
+    assert any("expected: about" in line and "wall time unknown" in line for line in lines)
+    tight = noisy_problem(STARTS[0], max_simulations=100)
+    warned = make_plan(tight, pilot_of(NoisyShearDouble(seed=1), tight), jobs=2)
+    assert warned.warnings and "max_simulations = 100" in warned.warnings[0]
+    assert "nan" not in " ".join(warned.describe(tight))

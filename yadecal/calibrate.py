@@ -150,6 +150,37 @@ def _result_record(result) -> dict:
     return record
 
 
+def measure_lines(
+    evaluate: Evaluate, journal: Journal | None, points: list[dict[str, float]],
+    replicates: list[int], log: Callable[[str], None] = _quiet,
+) -> list[Measurement]:
+    """Evaluate a batch, replaying journaled lines and journaling new ones one by one.
+
+    Replicate 0 of a point is keyed by the point alone, replicate r by the point and
+    REPLICATE: r, so the pilot of `--plan` and the calibration share their lines.
+    """
+    keys = [point | ({REPLICATE: float(r)} if r else {}) for point, r in zip(
+        points, replicates, strict=True)]
+    results = [journal.lookup(key) if journal else None for key in keys]
+    results = [record and record["result"] for record in results]
+    missing = [i for i, result in enumerate(results) if result is None]
+    if len(missing) < len(points):
+        replayed = len(points) - len(missing)
+        log(f"replaying {replayed} of {len(points)} evaluations from the journal")
+    if missing:
+        asked = [dict(points[i]) for i in missing]
+        blocks = [replicates[i] for i in missing]
+        new = list(evaluate(asked, blocks) if any(blocks) else evaluate(asked))
+        if len(new) != len(missing):
+            raise ValueError(f"evaluate returned {len(new)} results for {len(missing)} points")
+        for i, result in zip(missing, new, strict=True):
+            results[i] = _result_record(result)
+            if journal and results[i].get("replayable", True):
+                journal.append(keys[i], results[i])
+    fields = Measurement.__dataclass_fields__
+    return [Measurement(**{key: result.get(key, ()) for key in fields}) for result in results]
+
+
 class CalibrationError(RuntimeError):
     """The start point gave no usable shear test: nothing to calibrate on."""
 
@@ -255,32 +286,10 @@ class _Run:
     # -- evaluations -------------------------------------------------------------------------
 
     def _measure(self, lines: list[_Line]) -> list[Measurement]:
-        """Evaluate a batch, replaying journaled lines and journaling new ones one by one."""
-        keys = [line.point | ({REPLICATE: float(line.replicate)} if line.replicate else {})
-                for line in lines]
-        journal = self.journal
-        results = [journal.lookup(key) if journal else None for key in keys]
-        results = [record and record["result"] for record in results]
-        missing = [i for i, result in enumerate(results) if result is None]
-        if len(missing) < len(lines):
-            replayed = len(lines) - len(missing)
-            self.log(f"replaying {replayed} of {len(lines)} evaluations from the journal")
-        if missing:
-            points = [dict(lines[i].point) for i in missing]
-            replicates = [lines[i].replicate for i in missing]
-            new = list(
-                self.evaluate(points, replicates) if any(replicates) else self.evaluate(points)
-            )
-            if len(new) != len(missing):
-                raise ValueError(f"evaluate returned {len(new)} results for {len(missing)} points")
-            for i, result in zip(missing, new, strict=True):
-                results[i] = _result_record(result)
-                if journal and results[i].get("replayable", True):
-                    journal.append(keys[i], results[i])
-        fields = Measurement.__dataclass_fields__
-        measured = [
-            Measurement(**{key: result.get(key, ()) for key in fields}) for result in results
-        ]
+        measured = measure_lines(
+            self.evaluate, self.journal, [line.point for line in lines],
+            [line.replicate for line in lines], self.log,
+        )
         for line, m in zip(lines, measured, strict=True):
             self._add(line, m)
         return measured

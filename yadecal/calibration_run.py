@@ -12,7 +12,16 @@ from pathlib import Path
 import pandas as pd
 
 from yadecal import __version__
-from yadecal.calibrate import Outcome, Parameter, Problem, Target, calibrate, default_scale
+from yadecal.calibrate import (
+    Outcome,
+    Parameter,
+    Problem,
+    Target,
+    calibrate,
+    default_scale,
+    measure_lines,
+)
+from yadecal.calibration_plan import PILOT_LINES, Plan, make_plan
 from yadecal.calibration_plots import plot_convergence
 from yadecal.config import Config
 from yadecal.engine import find_engine
@@ -50,7 +59,7 @@ class LineEvaluation:
 
 TEST_FIELDS = (
     "key", "status", "normal_stress_pa", "seed", "peak_shear_stress_pa",
-    "residual_shear_stress_pa",
+    "residual_shear_stress_pa", "wall_time_s",
 )
 
 
@@ -175,6 +184,19 @@ def run_calibration(
     outcome = calibrate(problem_of(config), evaluator, journal, log)
     write_report(config, outcome, evaluator, out)
     return outcome, evaluator.failures
+
+
+def run_pilot(config: Config, out: Path, executor: Executor, jobs: int, log) -> Plan:
+    """`calibrate --plan`: PILOT_LINES lines of new seeds at the start, journaled in out."""
+    version = find_engine(config.yade.executable).version
+    journal = Journal(out / "journal.jsonl", journal_fingerprint(config, version))
+    evaluator = YadeEvaluator(config, RunStore(out / "runs"), executor)
+    problem = problem_of(config)
+    start = {p.name: float(p.start) for p in problem.parameters}
+    pilot = measure_lines(
+        evaluator, journal, [start] * PILOT_LINES, list(range(PILOT_LINES)), log
+    )
+    return make_plan(problem, pilot, jobs)
 
 
 def write_report(config: Config, outcome: Outcome, evaluator: YadeEvaluator, out: Path) -> None:

@@ -9,7 +9,8 @@ from pathlib import Path
 import click
 
 from yadecal.calibrate import CalibrationError, Outcome
-from yadecal.calibration_run import run_calibration
+from yadecal.calibration_plan import PlanError
+from yadecal.calibration_run import problem_of, run_calibration, run_pilot
 from yadecal.cli.common import (
     InputError,
     check_engine,
@@ -27,7 +28,13 @@ from yadecal.journal import JournalMismatch
 @config_argument
 @out_option("yadecal-calibration")
 @jobs_option
-def calibrate(config: Path, out: Path, jobs):
+@click.option(
+    "--plan", is_flag=True,
+    help="Run a pilot (2 lines of new seeds at the start point), print the noise per test, "
+    "the tests the tolerances need and the expected wall time, and stop; a calibration "
+    "into the same --out reuses the pilot's tests.",
+)
+def calibrate(config: Path, out: Path, jobs, plan: bool):
     """Calibrate the [calibration.parameters] of CONFIG until its failure line hits [target].
 
     Every shear test feeds one local model tau = a(p) + b(p) sigma near the best point,
@@ -35,6 +42,7 @@ def calibrate(config: Path, out: Path, jobs):
     perturbations toward the target, new seeds where the model cannot tell an effect or
     the remaining error from the noise, and bounded Gauss-Newton steps. The summary gives
     each parameter's 95% interval and whether it is identified.
+
     Every failure line is journaled in DIR/journal.jsonl and every test kept in DIR/runs:
     the same command after a crash or Ctrl-C continues where it stopped. A DIR whose journal
     was made by another config (other than executor, yade.threads, yade.timeout_s or
@@ -53,10 +61,13 @@ def calibrate(config: Path, out: Path, jobs):
     with output_directory(out):
         executor = LocalExecutor(jobs or loaded.executor.jobs)
         try:
-            outcome, failures = run_calibration(
-                loaded, out, executor, lambda s: click.echo(s, err=True)
-            )
-        except CalibrationError as err:
+            if plan:
+                pilot = run_pilot(loaded, out, executor, jobs or loaded.executor.jobs, _log)
+                for line in pilot.describe(problem_of(loaded)):
+                    click.echo(line)
+                return
+            outcome, failures = run_calibration(loaded, out, executor, _log)
+        except (CalibrationError, PlanError) as err:
             raise click.ClickException(str(err)) from None
         except JournalMismatch as err:
             journal = out / "journal.jsonl"
@@ -66,6 +77,10 @@ def calibrate(config: Path, out: Path, jobs):
             kinds = ", ".join(f"{n} {kind}" for kind, n in failures.most_common())
             click.echo(f"failed shear tests (left out of their lines): {kinds}; see {out}/runs")
     sys.exit(outcome.exit_code)
+
+
+def _log(message: str) -> None:
+    click.echo(message, err=True)
 
 
 def _summary(outcome: Outcome, out: Path) -> None:

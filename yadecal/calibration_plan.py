@@ -1,0 +1,112 @@
+"""A pilot and a plan before the spend: what the tolerances cost on this scene.
+
+A few lines of repeats at the start point measure the noise of one test; from it follow the
+tests a calibration needs near its end for standard errors of half the tolerances, a rough
+total, and the wall time at the given number of parallel jobs.  The pilot's lines are
+journaled like the calibration's, so a calibration into the same directory reuses them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from yadecal.calibrate import NOISE_SIGMAS, Measurement
+from yadecal.calibration_model import fit_local_model
+from yadecal.calibration_problem import Problem
+
+PILOT_LINES = 2  # replicates 0 and 1 at the start point
+STEPS_GUESS = 2  # Gauss-Newton steps a calibration typically takes to get near the target
+
+
+class PlanError(ValueError):
+    """The pilot gave too few usable tests to estimate the noise."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    pilot_tests: int
+    noise_pa: dict[float, float]  # standard deviation of one test's tau at each normal stress
+    line_se: tuple[float, float]  # of phi (deg) and c (Pa), for one line of tests_per_line
+    tests_for_tolerance: int  # near the final point, for standard errors of tolerance / 2
+    expected_tests: int
+    seconds_per_test: float
+    jobs: int
+    warnings: tuple[str, ...]
+
+    @property
+    def expected_wall_s(self) -> float:
+        return self.expected_tests * self.seconds_per_test / self.jobs
+
+    def describe(self, problem: Problem) -> list[str]:
+        per_line = problem.tests_per_line
+        noise = ", ".join(
+            f"{sigma / 1e3:g} kPa: {sd:.3g} Pa" for sigma, sd in self.noise_pa.items()
+        )
+        return [
+            f"pilot: {self.pilot_tests} shear tests at the start point "
+            f"({PILOT_LINES} lines of new seeds)",
+            f"noise of one test's {problem.strength} strength: {noise}",
+            f"one line of {per_line} tests: standard error of phi {self.line_se[0]:.2g} deg, "
+            f"of c {self.line_se[1]:.3g} Pa",
+            f"for standard errors of half the tolerances ({problem.target.phi_tol_deg / 2:g} "
+            f"deg, {problem.target.c_tol_pa / 2:g} Pa): about {self.tests_for_tolerance} tests "
+            f"near the final point ({math.ceil(self.tests_for_tolerance / per_line)} lines)",
+            f"expected: about {self.expected_tests} shear tests, " + (
+                f"{self.seconds_per_test:.0f} s each, {_duration(self.expected_wall_s)} at "
+                f"{self.jobs} parallel jobs" if math.isfinite(self.seconds_per_test)
+                else "wall time unknown (the pilot's tests carry no times)"
+            ),
+            *(f"warning: {warning}" for warning in self.warnings),
+        ]
+
+
+def _duration(seconds: float) -> str:
+    hours, rest = divmod(int(round(seconds)), 3600)
+    return f"{hours} h {rest // 60} min" if hours else f"{rest // 60} min {rest % 60} s"
+
+
+def make_plan(problem: Problem, pilot: list[Measurement], jobs: int) -> Plan:
+    """The plan from the pilot's lines (all at one point)."""
+    tests = [t for m in pilot for t in m.tests]
+    strengths = [pair for m in pilot for pair in m.strengths(problem.strength)]
+    if len(strengths) < 3 or len({sigma for sigma, _ in strengths}) < 2:
+        raise PlanError(
+            f"the pilot gave {len(strengths)} usable shear tests; a plan needs 3 at 2 normal "
+            "stresses (see the failed tests in DIR/runs)"
+        )
+    sigma, tau = (np.array(column) for column in zip(*strengths, strict=True))
+    fit = fit_local_model(np.zeros((len(tau), 1)), sigma, tau, np.zeros(1))
+    se = fit.macro_se(fit.center)
+    per_line = problem.tests_per_line
+    line_se = se * math.sqrt(len(tau) / per_line)
+    tolerance = np.array([problem.target.phi_tol_deg, problem.target.c_tol_pa])
+    factor = float(np.max((se * NOISE_SIGMAS / tolerance) ** 2))
+    for_tolerance = math.ceil(len(tau) * factor)
+    getting_there = (1 + len(problem.parameters) + STEPS_GUESS) * per_line
+    expected = max(for_tolerance, per_line) + getting_there
+    seconds = [t.get("wall_time_s") for t in tests if t.get("wall_time_s")]
+    warnings = []
+    budget = problem.max_simulations
+    if expected > budget:
+        left = max(budget - getting_there, per_line)
+        reachable = NOISE_SIGMAS * se * math.sqrt(len(tau) / left)
+        warnings.append(
+            f"the tolerances need about {expected} shear tests, more than "
+            f"calibration.max_simulations = {budget}: raise it, add repeats, or widen "
+            f"target.phi_tol_deg to {reachable[0]:.2g} deg and target.c_tol_pa to "
+            f"{reachable[1]:.3g} Pa, which the budget can reach"
+        )
+    return Plan(
+        pilot_tests=len(tests),
+        noise_pa={level: fit.noise_sd_pa / math.sqrt(precision)
+                  for level, precision in fit.level_precision.items()},
+        line_se=(float(line_se[0]), float(line_se[1])),
+        tests_for_tolerance=for_tolerance,
+        expected_tests=expected,
+        seconds_per_test=float(np.mean(seconds)) if seconds else math.nan,
+        jobs=jobs,
+        warnings=tuple(warnings),
+    )
