@@ -460,3 +460,27 @@ def test_escaping_corpus_covers_the_reported_cases():
     stems = {path.stem for path in ESCAPING}
     assert {"86_newline_in_key", "87_escape_sequence_in_key"} <= stems
     assert len(BAD_CONFIGS) >= 90
+
+
+def test_a_program_name_with_control_characters_is_printed_escaped(tmp_path, no_run):
+    path = tmp_path / "odd_yade.toml"
+    path.write_text('[yade]\nexecutable = "no-such-yade\\u001b]0;title\\u0007\\n"\n'
+                    + TINY.read_text())
+    out = tmp_path / "out"
+    result = invoke("shear", path, "--normal-stress", "1e4", "--out", out)
+    assert result.exit_code == 1, result.output
+    assert "no-such-yade\\x1b]0;title\\x07\\n" in one_line(result.output)
+    assert not CONTROL.search(result.output.rstrip("\n")), repr(result.output)
+    assert not out.exists()
+
+
+def test_a_campaign_of_too_many_tests_stops_at_once(tmp_path, no_run):
+    stresses = ", ".join(f"{10 + i}e3" for i in range(10))
+    base = generated(tmp_path, "base", normal_stresses=f"[{stresses}]", repeats="1000")
+    path = tmp_path / "big.campaign.toml"
+    path.write_text(f'base = "{base.name}"\n[design]\nkind = "grid"\n[design.values]\n'
+                    f'"material.friction_deg" = [{", ".join(map(str, range(20, 31)))}]\n')
+    out = tmp_path / "out"
+    result = invoke("campaign", path, "--out", out)
+    line = assert_input_error(result, f"{path}: design: ", out)
+    assert "11 points of 110000 tests" in line

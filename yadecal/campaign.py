@@ -47,6 +47,7 @@ from yadecal.scripts import render_shear_script
 from yadecal.store import RunStore, write_json_atomic
 
 PLAN_FILE = "campaign.json"
+MAX_CAMPAIGN_TESTS = 100_000  # each is planned (script rendered, key hashed) before any runs
 CAMPAIGN_KEYS = ("base", "design", "executor")
 # The sections that define the simulated test; the others do not change a result.
 DESIGN_SECTIONS = ("box", "particles", "material", "walls", "shear")
@@ -103,6 +104,11 @@ def parse_campaign(data: dict, source: str, directory: Path) -> Campaign:
         _point_config(base_data, point, chosen, source, f"design point {index} ({describe(point)})")
         for index, point in enumerate(points)
     )
+    tests = sum(len(config.shear.normal_stresses) * config.shear.repeats for config in configs)
+    if tests > MAX_CAMPAIGN_TESTS:
+        raise ConfigError(source, "design", f"{len(points)} points of {tests} tests in all, more "
+                                            f"than {MAX_CAMPAIGN_TESTS}; use fewer points, "
+                                            f"normal stresses or repeats")
     if "executor" in data:
         executor = _executor(data["executor"], source, "executor")
     else:  # the base config's [executor], checked with the same rules

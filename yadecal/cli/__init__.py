@@ -11,20 +11,27 @@ from yadecal.cli.common import InputError
 from yadecal.cli.render import render
 from yadecal.cli.shear import shear
 from yadecal.cli.status import status
+from yadecal.config import printable
 
 INTERRUPTED_EXIT = 130  # 128 + SIGINT, what shells report for a command stopped by Ctrl-C
 
 
 class _Commands(click.Group):
     """Turns a full disk, a Ctrl-C or a bad option into one line instead of a traceback or
-    a usage text, whatever command hit it; Ctrl-C exits 130 like any interrupted command."""
+    a usage text, whatever command hit it; Ctrl-C exits 130 like any interrupted command.
+    Every error line is printed with control characters escaped: it may quote a key, a path
+    or a program name from the input, which must neither split the line nor drive the
+    terminal."""
 
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)
         except click.UsageError as err:  # exit 2 still, one line naming the option
             where = err.ctx.command_path if err.ctx else ctx.command_path
-            raise InputError(f"{err.format_message()} (see {where} --help)") from None
+            raise InputError(printable(f"{err.format_message()} (see {where} --help)")) from None
+        except click.ClickException as err:
+            err.message = printable(err.message)
+            raise
         except KeyboardInterrupt:
             click.echo(
                 "\ninterrupted: finished tests are kept; run the same command again to go on",
@@ -34,10 +41,10 @@ class _Commands(click.Group):
         except OSError as err:
             if err.errno != errno.ENOSPC:
                 raise
-            raise click.ClickException(
+            raise click.ClickException(printable(
                 f"disk full writing {err.filename or 'results'}: free space and run the same "
                 "command again; finished tests are kept"
-            ) from None
+            )) from None
 
 
 @click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from yadecal.config import MAX_JOBS, MAX_SEED, Config, ConfigError, load_config, printable
+from yadecal.config import MAX_JOBS, MAX_SEED, Config, ConfigError, load_config
 from yadecal.engine import EngineError, find_engine
 from yadecal.store import file_lock
 
@@ -19,9 +19,6 @@ class InputError(click.ClickException):
     """A mistake in the input: one line, exit status 2, nothing written."""
 
     exit_code = 2
-
-    def __init__(self, message: str):
-        super().__init__(printable(message))
 
 
 _NAME_MAX = 255  # bytes of one path component on Linux file systems
@@ -99,10 +96,9 @@ def output_directory(out: Path) -> Iterator[Path]:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise click.ClickException(
-            printable(f"cannot create output directory {out}: {err}")) from None
+        raise click.ClickException(f"cannot create output directory {out}: {err}") from None
     if not os.access(out, os.W_OK):
-        raise click.ClickException(printable(f"output directory {out} is not writable"))
+        raise click.ClickException(f"output directory {out} is not writable")
     with file_lock(out / ".yadecal.lock", blocking=False) as acquired:
         if not acquired:
             raise click.ClickException(
