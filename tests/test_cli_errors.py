@@ -484,3 +484,13 @@ def test_a_campaign_of_too_many_tests_stops_at_once(tmp_path, no_run):
     result = invoke("campaign", path, "--out", out)
     line = assert_input_error(result, f"{path}: design: ", out)
     assert "11 points of 110000 tests" in line
+
+
+@pytest.mark.parametrize("name", ["a" * 4000, "a" * 300])
+def test_status_or_config_path_the_file_system_refuses(name, tmp_path, monkeypatch):
+    """status: os.stat raised ENAMETOOLONG through Path.is_dir, a traceback."""
+    monkeypatch.chdir(tmp_path)
+    assert_input_error(invoke("status", name), "DIRECTORY")
+    done = yadecal("shear", tmp_path / name, "--normal-stress", "1e4")
+    assert done.returncode == 2, done
+    assert "(file): cannot read: File name too long" in one_line(done.stderr)

@@ -25,7 +25,7 @@ _NAME_MAX = 255  # bytes of one path component on Linux file systems
 _PATH_MAX = 4095  # bytes of a whole path the kernel accepts
 
 
-def _check_out(ctx, param, value: Path) -> Path:
+def check_path(ctx, param, value: Path) -> Path:
     """A name the file system refuses is a mistake in the input, caught before anything."""
     path = os.fsencode(value)
     longest = max(map(len, path.split(b"/")))
@@ -49,7 +49,7 @@ def config_argument(function):
 def out_option(default: str):
     return click.option(
         "--out", "out", type=click.Path(file_okay=False, path_type=Path), default=default,
-        show_default=True, callback=_check_out,
+        show_default=True, callback=check_path,
         help="Output directory (created; holds the run store too).",
     )
 

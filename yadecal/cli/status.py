@@ -15,7 +15,7 @@ from pathlib import Path
 import click
 
 from yadecal.campaign import PLAN_FILE
-from yadecal.cli.common import InputError
+from yadecal.cli.common import InputError, check_path
 from yadecal.store import RunStore, file_lock
 
 
@@ -79,7 +79,8 @@ def survey(directory: Path) -> tuple[list[TestState], bool]:
 
 
 @click.command()
-@click.argument("directory", type=click.Path(file_okay=False, path_type=Path))
+@click.argument("directory", type=click.Path(file_okay=False, path_type=Path),
+                callback=check_path)
 def status(directory: Path):
     """Count the finished, failed, running and pending tests of DIRECTORY.
 
