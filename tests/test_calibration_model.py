@@ -246,3 +246,25 @@ def test_plan_from_a_pilot_sizes_the_tests_from_the_measured_noise():
     warned = make_plan(tight, pilot_of(NoisyShearDouble(seed=1), tight), jobs=2)
     assert warned.warnings and "max_simulations = 100" in warned.warnings[0]
     assert "nan" not in " ".join(warned.describe(tight))
+
+
+@pytest.mark.parametrize("method", ["joint", "staged"])
+def test_a_noisy_calibration_with_replicates_resumes_to_the_same_outcome(tmp_path, method):
+    import json
+
+    from yadecal.journal import Journal
+
+    problem = noisy_problem(STARTS[1], method=method)
+    full = tmp_path / "full.jsonl"
+    reference = calibrate(problem, NoisyShearDouble(seed=4), Journal(full))
+    assert any(it["replicate"] for it in reference.iterations)
+    lines = full.read_text().splitlines(keepends=True)
+    expected = json.dumps(reference.to_dict(), sort_keys=True, default=str)
+    for k in (1, 2, len(lines) // 2, len(lines) - 1):
+        cut = tmp_path / f"cut{k}.jsonl"
+        cut.write_text("".join(lines[:k]))
+        double = NoisyShearDouble(seed=4)
+        resumed = calibrate(problem, double, Journal(cut))
+        assert json.dumps(resumed.to_dict(), sort_keys=True, default=str) == expected, k
+        assert len(double.points) == len(lines) - max(k, 1)
+        assert cut.read_text() == full.read_text()

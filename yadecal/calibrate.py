@@ -6,15 +6,16 @@ normal stress) feeds one local model, tau = a(u) + b(u) * sigma with a, b linear
 parameters u near the best point (calibration_model); phi, c, the Jacobian and their
 uncertainties come from it.  Each iteration then decides, in this order:
 
-- converged when the model's (phi, c) at the best point are within tolerance;
-- when the remaining error is within the model's noise: more seeds at the best point, or
-  NOISE_FLOOR when the budget cannot buy the precision the tolerance needs;
+- converged when the model's (phi, c) at the best point are within tolerance, with standard
+  errors of at most half of it (else more seeds there);
 - a parameter the model does not see yet is perturbed toward the target; one whose effect it
   cannot tell from the noise gets the line that shrinks that uncertainty most (a larger
   perturbation or another block of seeds); it is set aside only once its effect over its whole
   range is confidently below half a tolerance, never on one noisy pair;
-- a bounded trust-region Gauss-Newton step on the model's Jacobian of the parameters whose
-  effect is known, in the same batch.
+- once the Jacobian is known, and the remaining error is within the model's noise: more seeds
+  at the best point, or NOISE_FLOOR when the budget cannot buy the precision;
+- else a bounded trust-region Gauss-Newton step on the model's Jacobian of the parameters
+  whose effect is known, in the same batch as the perturbations.
 
 The calibrator is deterministic, so with a journal a resumed run replays the same path.
 """
@@ -56,6 +57,7 @@ NEGLIGIBLE_EFFECT = 0.5  # tolerances over a whole range: an effect confidently 
 NEGLIGIBLE = 1e-3  # a step predicted to reduce the error by less than this fraction is useless
 BLOCKING = 0.1  # when steps keep failing and the model's best gains less than this: blocked
 MAX_REPLICATES_PER_BATCH = 4  # lines of new seeds at the best point in one batch
+VERDICT_DOF = 12  # residual dof of the model below which its noise is too rough to give up on
 NEAR = 2 * LOCALITY  # lines within this scaled distance count as near (weight above exp(-2))
 AT_BOUND = 1e-9  # scaled distance that counts as sitting on a bound
 REPLICATE = "replicate"  # journal key of a line measured with another block of seeds
@@ -420,11 +422,12 @@ class _Run:
             self.stage, self.radius = self._stage_for(estimate), TRUST_RADIUS
             self.log(f"stage {self.stage.name}: moving {self._list(self.stage.columns)}")
         stage = self.stage
+        unmeasured, unresolved, known = self._classify(fit, stage)
+        settled = not (unmeasured or unresolved)
         noisy = self._within_noise(stage, off, estimate, se)
-        if noisy:
+        if noisy and settled:
             wanted = {k: self.tolerance[k] / NOISE_SIGMAS for k in stage.rows if k in off}
             return self._replicate_best(fit, se, wanted, noisy)
-        unmeasured, unresolved, known = self._classify(fit, stage)
         if not (unmeasured or unresolved or known):
             return self._finish(
                 Status.BLOCKED,
@@ -432,8 +435,8 @@ class _Run:
                 f"{' and '.join(MACROS[k] for k in stage.rows)}",
             )
         batch: list[_Line] = []
-        step = self._step(fit, stage, known, estimate) if known else None
-        settled = not (unmeasured or unresolved)
+        # within the noise, the lines that measure the Jacobian sharpen the estimate too
+        step = self._step(fit, stage, known, estimate) if known and not noisy else None
         if step is not None and self.radius < MIN_TRUST_RADIUS and settled:
             if self._step(fit, stage, known, estimate, TRUST_RADIUS, BLOCKING) is None:
                 step = None  # the model's own best is within a tenth of here: nothing to gain
@@ -446,7 +449,7 @@ class _Run:
         if step is not None:
             self.log(f"step ({stage.name}) to {self._show(step)}")
             batch.append(_Line("step", step))
-        elif known and settled:
+        elif known and settled and not noisy:
             rows = list(stage.rows)
             jacobian = fit.jacobian()[np.ix_(rows, known)] / self.tolerance[rows, None]
             residual = self._residual(estimate)[rows]
@@ -548,7 +551,9 @@ class _Run:
         per_line = self.problem.tests_per_line
         left = self.problem.max_simulations - self.spent
         lines = self._lines_for_precision(fit, wanted, left // per_line)
-        if lines * per_line > left:
+        if lines * per_line > left and fit.dof < VERDICT_DOF and left >= per_line:
+            lines = min(MAX_REPLICATES_PER_BATCH, left // per_line)  # too few tests to judge
+        elif lines * per_line > left:
             return self._finish(
                 Status.NOISE_FLOOR,
                 detail=f"{detail}, and bringing them within the tolerance needs about "
