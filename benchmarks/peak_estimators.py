@@ -24,6 +24,7 @@ from yadecal.store import read_json
 
 NAME = "peak_estimators"
 BOOTSTRAP = 2000
+WINDOWS = (0.05, 0.1, 0.25, 0.5, 1.0)  # travel windows of the smoothed estimators, diameters
 
 
 def tests_of(directory: Path) -> list[dict]:
@@ -39,16 +40,27 @@ def tests_of(directory: Path) -> list[dict]:
     return tests
 
 
+def variants() -> dict[str, tuple]:
+    """Every estimator, the smoothed ones at every window."""
+    found = {}
+    for name, estimator in ESTIMATORS.items():
+        windows = (None,) if name == "largest_row" else WINDOWS
+        for window in windows:
+            label = name if window is None else f"{name} ({window:g} d)"
+            found[label] = (estimator, window)
+    return found
+
+
 def estimates(tests: list[dict]) -> dict[str, list[tuple[float, int, float]]]:
     """(sigma, seed, strength) of every test, per estimator."""
-    found: dict[str, list[tuple[float, int, float]]] = {name: [] for name in ESTIMATORS}
+    found: dict[str, list[tuple[float, int, float]]] = {name: [] for name in variants()}
     for test in tests:
         log, result = test["log"], test["result"]
         columns = [log[c].to_numpy(dtype=float) for c in (
             "shear_displacement_m", "shear_stress_pa", "normal_stress_pa")]
         sigma = result["normal_stress_pa"]
-        for name, estimator in ESTIMATORS.items():
-            strength, _ = estimator(*columns, sigma, test["diameter"])
+        for name, (estimator, window) in variants().items():
+            strength, _ = estimator(*columns, sigma, test["diameter"], window=window)
             found[name].append((sigma, result["seed"], strength))
     return found
 
@@ -94,6 +106,7 @@ def main() -> None:
             "estimator": name,
             "pooled_relative_sd": pooled_relative_sd(found),
             "relative_sd_90ci": f"[{lo:.3f}, {hi:.3f}]",
+            "upper": hi,
             "phi_deg": fit.phi_deg,
             "phi_se_deg": fit.phi_se_deg,
             "c_pa": fit.c_pa,
@@ -102,11 +115,26 @@ def main() -> None:
     stresses = sorted({t["result"]["normal_stress_pa"] for t in tests})
     report.add("Source", f"{len(tests)} successful tests from {args.source}, normal stresses "
                          f"{stresses} Pa")
-    report.add("Spread per estimator", benchlib.table(rows))
+    report.add("Spread per estimator", benchlib.table(rows, [
+        "estimator", "pooled_relative_sd", "relative_sd_90ci", "phi_deg", "phi_se_deg", "c_pa",
+        "c_se_pa"]))
     best = min(rows, key=lambda r: r["pooled_relative_sd"])
-    report.add("Smallest spread", f"{best['estimator']}: pooled relative sd "
-                                  f"{best['pooled_relative_sd']:.3f} {best['relative_sd_90ci']}")
-    report.save({"source": str(args.source), "n_tests": len(tests), "rows": rows})
+    baseline = rows[0]  # largest_row, the estimator in use
+    better = best["upper"] < baseline["pooled_relative_sd"]
+    report.add("Decision", (
+        f"smallest spread: {best['estimator']}, pooled relative sd "
+        f"{best['pooled_relative_sd']:.3f} {best['relative_sd_90ci']}, against "
+        f"{baseline['pooled_relative_sd']:.3f} for largest_row. "
+        + ("Its 90% interval lies below largest_row's spread: switch to it."
+           if better else
+           "Its 90% interval contains largest_row's spread: no estimator is measurably "
+           "less noisy, so largest_row stays (the spread is packing to packing, not stick-"
+           "slip within a curve).")
+    ))
+    for row in rows:
+        del row["upper"]
+    report.save({"source": str(args.source), "n_tests": len(tests), "rows": rows,
+                 "switch": better, "best": best["estimator"]})
 
 
 if __name__ == "__main__":

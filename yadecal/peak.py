@@ -31,23 +31,27 @@ def _window_mean(disp: np.ndarray, values: np.ndarray, width: float) -> np.ndarr
     return (cumulative_value[hi] - cumulative_value[lo]) / weight
 
 
-def largest_row(disp, tau, sigma, target_sigma, diameter) -> tuple[float, float]:
+def largest_row(disp, tau, sigma, target_sigma, diameter, window=None) -> tuple[float, float]:
     """The largest logged (interval-mean) shear stress: the estimator before this module."""
     row = int(np.argmax(tau))
     return float(tau[row]), float(disp[row])
 
 
-def smoothed_stress(disp, tau, sigma, target_sigma, diameter) -> tuple[float, float]:
-    """The maximum of the shear stress averaged over a travel window of one diameter."""
-    smooth = _window_mean(disp, tau, WINDOW_DIAMETERS * diameter)
+def smoothed_stress(
+    disp, tau, sigma, target_sigma, diameter, window=WINDOW_DIAMETERS
+) -> tuple[float, float]:
+    """The maximum of the shear stress averaged over a travel window of `window` diameters."""
+    smooth = _window_mean(disp, tau, window * diameter)
     row = int(np.argmax(smooth))
     return float(smooth[row]), float(disp[row])
 
 
-def smoothed_ratio(disp, tau, sigma, target_sigma, diameter) -> tuple[float, float]:
-    """The maximum of tau / sigma, each averaged over a one-diameter travel window, times
-    the target normal stress: the servo's swings of sigma no longer count as strength."""
-    width = WINDOW_DIAMETERS * diameter
+def smoothed_ratio(
+    disp, tau, sigma, target_sigma, diameter, window=WINDOW_DIAMETERS
+) -> tuple[float, float]:
+    """The maximum of tau / sigma, each averaged over a travel window of `window` diameters,
+    times the target normal stress: the servo's swings of sigma no longer count as strength."""
+    width = window * diameter
     ratio = _window_mean(disp, tau, width) / _window_mean(disp, sigma, width)
     row = int(np.argmax(ratio))
     return float(ratio[row] * target_sigma), float(disp[row])
