@@ -533,6 +533,13 @@ def quickstart_data(**changes):
     return data
 
 
+def errors_of(result) -> str:
+    """The output without the config's warnings (a small box is warned about, not refused)."""
+    return "\n".join(
+        line for line in result.output.strip().splitlines() if not line.startswith("warning:")
+    )
+
+
 def run_calibrate(tmp_path, out, **changes):
     path = write_toml(tmp_path / "calibrate.toml", quickstart_data(**changes))
     return CliRunner().invoke(calibrate_command.calibrate, [str(path), "--out", str(out)])
@@ -547,7 +554,7 @@ def test_a_config_edited_between_runs_into_the_same_out_is_refused(tmp_path, cli
     second = run_calibrate(tmp_path, out, **{"material.young": 2e8})
     assert second.exit_code == 2, second.output
     assert "Traceback" not in second.output
-    assert second.output.strip() == (
+    assert errors_of(second) == (
         f"Error: {out}/journal.jsonl was made by another config: material.young differs "
         f"(5e+07 vs 2e+08); use another --out or delete {out}/journal.jsonl"
     )
@@ -603,7 +610,7 @@ def test_a_journal_from_before_the_header_is_refused(tmp_path, cli_doubles):
     old = "".join(path.read_text().splitlines(keepends=True)[1:])  # as yadecal wrote it before
     path.write_text(old)
     again = run_calibrate(tmp_path, out)
-    assert again.exit_code == 2 and len(again.output.strip().splitlines()) == 1, again.output
+    assert again.exit_code == 2 and len(errors_of(again).splitlines()) == 1, again.output
     assert "has no header saying which config made it" in again.output
     assert f"delete {path}" in again.output
     assert path.read_text() == old and len(cli_doubles) == 1
