@@ -118,11 +118,6 @@ class Measurement:
     n_tests: int
     tests: tuple[dict, ...] = ()
 
-    @classmethod
-    def of(cls, result) -> Measurement:
-        record = _result_record(result)
-        return cls(**{key: record[key] for key in cls.__dataclass_fields__})
-
     @property
     def values(self) -> np.ndarray:
         return np.array([self.phi_deg, self.c_pa])
