@@ -12,6 +12,7 @@ from yadecal.config import (
     Config,
     ConfigError,
     ParameterRange,
+    astm_warning,
     load_config,
     parse_config,
     printable,
@@ -220,3 +221,10 @@ def test_integers_are_shown_without_str(value):
     digits = len(str(abs(value))) if abs(value) < 10**4000 else 4817
     assert _digits(value) == digits
     assert _show(value) == (str(value) if digits <= 20 else f"an integer of {digits} digits")
+
+
+def test_a_box_below_astm_proportions_is_warned_about_not_refused():
+    campaigns = Path(__file__).parent.parent / "campaigns"
+    tiny = load_config(campaigns / "tiny.toml")
+    assert "ASTM D3080" in astm_warning(tiny) and "5.0 largest diameters" in astm_warning(tiny)
+    assert astm_warning(load_config(campaigns / "astm.toml")) is None

@@ -490,6 +490,29 @@ def _check_geometry(config: Config) -> None:
         )
 
 
+# ASTM D3080: the box at least 10 largest particle diameters wide and long, 6 high. A
+# smaller box still runs (the tiny test scenes are smaller), but its failure line carries
+# wall effects that a calibration would fold into the micro-parameters.
+ASTM_SIDES_PER_DIAMETER = 10
+ASTM_HEIGHT_PER_DIAMETER = 6
+
+
+def astm_warning(config: Config) -> str | None:
+    """A sentence for the user when the box is smaller than ASTM D3080's proportions."""
+    box, particles = config.box, config.particles
+    diameter = 2 * particles.radius * (1 + particles.radius_rel_fuzz)
+    sides = min(box.length, box.width) / diameter
+    height = box.height / diameter
+    if sides >= ASTM_SIDES_PER_DIAMETER and height >= ASTM_HEIGHT_PER_DIAMETER:
+        return None
+    return (
+        f"warning: {config.source}: the box is {sides:.1f} largest diameters across and "
+        f"{height:.1f} high, below ASTM D3080's {ASTM_SIDES_PER_DIAMETER} and "
+        f"{ASTM_HEIGHT_PER_DIAMETER}: wall effects are in its failure line; fine for a first "
+        "look, not for a calibration of a material (see campaigns/astm.toml)"
+    )
+
+
 def parse_config(data: dict, source: str) -> Config:
     """Validate already-parsed TOML (campaigns build it); raise ConfigError at the first mistake."""
     try:

@@ -20,6 +20,7 @@ from yadecal.cli.common import (
     output_directory,
     read_config,
 )
+from yadecal.config import astm_warning
 from yadecal.executors import LocalExecutor
 from yadecal.journal import JournalMismatch
 
@@ -58,6 +59,9 @@ def calibrate(config: Path, out: Path, jobs, plan: bool):
             "[calibration.parameters.NAME] start/min/max"
         )
     check_engine(loaded)
+    warning = astm_warning(loaded)
+    if warning:
+        click.echo(warning, err=True)
     with output_directory(out):
         executor = LocalExecutor(jobs or loaded.executor.jobs)
         try:
