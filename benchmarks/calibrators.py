@@ -79,8 +79,8 @@ class Counter:
         self.trace: list[dict] = []
         self.start = time.monotonic()
 
-    def __call__(self, points: list[dict[str, float]]):
-        results = self.evaluator(points)
+    def __call__(self, points: list[dict[str, float]], replicates=None):
+        results = self.evaluator(points, replicates)
         for point, result in zip(points, results, strict=True):
             self.tests += result.n_tests
             self.tests_run += result.line.n_run
@@ -154,7 +154,9 @@ def batch_objective(counter: Counter, scaled: Scaled, budget: int):
 
 
 def run_yadecal(problem, counter: Counter, start: dict, budget: int, directory: Path, tag: str):
-    parameters = tuple(Parameter(p.name, start[p.name], p.min, p.max) for p in problem.parameters)
+    parameters = tuple(
+        Parameter(p.name, start[p.name], p.min, p.max, p.scale) for p in problem.parameters
+    )
     problem = replace(problem, parameters=parameters, max_simulations=budget)
     try:
         outcome = calibrate(problem, counter, Journal(directory / "journal.jsonl"),
