@@ -14,6 +14,7 @@ import pytest
 from click.testing import CliRunner
 
 from tests.conftest import ROOT, write_toml
+from tests.shear_doubles import Line
 from yadecal import calibration_run
 from yadecal.calibrate import (
     COHESION_PARAMETERS,
@@ -44,15 +45,8 @@ STRESSES = (1e3, 2e3, 3e3, 4e3)
 
 
 @dataclass
-class LineDouble:
-    """Stands in for calibration_run.LineEvaluation: the fitted line and its tests."""
-
-    phi_deg: float
-    c_pa: float
-    phi_se_deg: float
-    c_se_pa: float
-    n_tests: int
-    tests: list
+class LineDouble(Line):
+    """The noisy double's line with numpy extras in its record, which the journal must store."""
 
     def to_dict(self):
         return {
