@@ -48,3 +48,5 @@ def test_result_reports_the_split_box_loads(result):
         (0.028 - result["final_displacement_m"]) * 0.012, rel=1e-6)
     assert result["consolidation_unbalanced_force"] < 0.02
     assert result["n_escaped"] == 0
+    # no sphere touches two walls with the same normal, after consolidation and after shear
+    assert result["duplicate_wall_contacts"] == [0, 0]

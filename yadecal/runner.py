@@ -320,7 +320,8 @@ def _assess(test: ShearTest, run: checks.FinishedRun) -> dict:
         "shear_band_thickness_m": shear_band_thickness(scene),
         "consolidation_unbalanced_force": scene["phases"].get("consolidate_unbalanced"),
         **split_box_summary(run.log, test.config.shear.displacement),
-        **{k: scene[k] for k in ("nominal_area_m2", "contact_friction_deg") if k in scene},
+        **{k: scene[k] for k in ("nominal_area_m2", "contact_friction_deg",
+                                 "duplicate_wall_contacts") if k in scene},
         "phases": scene["phases"],
         "status": "ok",
     }
