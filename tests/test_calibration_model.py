@@ -268,3 +268,13 @@ def test_a_noisy_calibration_with_replicates_resumes_to_the_same_outcome(tmp_pat
         assert json.dumps(resumed.to_dict(), sort_keys=True, default=str) == expected, k
         assert len(double.points) == len(lines) - max(k, 1)
         assert cut.read_text() == full.read_text()
+
+
+def test_a_parameter_blind_on_its_own_is_not_called_a_valley():
+    from yadecal.identification import _blind_note
+
+    alone = np.array([[1.0, 0.0]])
+    shared = np.array([[0.7, -0.7]])
+    names, columns = ["friction_deg", "cohesion"], [0, 1]
+    assert "cannot be told from the noise" in _blind_note(alone, 0, columns, names)
+    assert "valley with cohesion" in _blind_note(shared, 0, columns, names)

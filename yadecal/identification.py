@@ -131,7 +131,7 @@ def identify(
             estimate[i] = parameter.from_unit(root[i])
             share = float(np.max(np.abs(blind[:, k]))) if len(blind) else 0.0
             if share > VALLEY_SHARE:
-                notes[i] = "not identified: the fitted (phi, c) do not change along a valley"
+                notes[i] = _blind_note(blind, k, columns, names)
                 continue
             low, high = max(root[i] - CONFIDENCE_Z * sd[k], 0.0), min(
                 root[i] + CONFIDENCE_Z * sd[k], 1.0
@@ -155,6 +155,19 @@ def identify(
         for i in range(len(parameters))
     )
     return Identification(reports, tuple(valleys))
+
+
+def _blind_note(blind, k: int, columns, names) -> str:
+    """Why parameter k is not identified: alone (its own effect is within the noise) or in a
+    valley with others (their effects cancel), naming those others."""
+    direction = blind[int(np.argmax(np.abs(blind[:, k])))]
+    others = [names[columns[j]] for j in range(len(columns))
+              if j != k and abs(direction[j]) > VALLEY_SHARE]
+    if not others:
+        return ("not identified: its effect on (phi, c) here cannot be told from the noise "
+                "of the tests")
+    return ("not identified: the fitted (phi, c) do not change along a valley with "
+            + ", ".join(others))
 
 
 def _gain_se(fit: LocalFit, columns, tolerances, left, right) -> np.ndarray:
