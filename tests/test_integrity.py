@@ -188,3 +188,22 @@ def test_a_retry_after_a_failed_shear_reuses_the_prepared_sample():
 def test_overload_is_judged_from_the_stress_and_the_stiffness():
     assert checks.overloaded(1e9, 5e7) is not None
     assert checks.overloaded(3e4, 5e7) is None  # the tiny scene's largest stress
+
+
+@needs_launcher
+def test_a_timeout_reported_as_the_cause_is_not_reusable(tmp_path, monkeypatch):
+    """First attempt timed out, the retry exploded: the status is the timeout, so the result
+    must not be reused either (a test double of the attempts, no YADE)."""
+    from yadecal import runner
+
+    outcomes = iter(["timeout", "exploded", "exploded"])
+
+    def attempt_double(test, store, engine, run_dir, rendered):
+        (run_dir / "stderr.txt").write_text("")
+        return {"status": next(outcomes), "failure_message": "m", "wall_time_s": 1.0,
+                "stderr_file": "stderr.txt"}
+
+    monkeypatch.setattr(runner, "_attempt", attempt_double)
+    record = run_test(ShearTest(tiny_config(), 2e4, seed=1), RunStore(tmp_path))
+    assert record.result["status"] == "timeout"
+    assert record.result["reusable"] is False

@@ -171,11 +171,12 @@ def run_test(
             attempts[-1]["stderr_file"] = f"attempt-{len(attempts)}/{result['stderr_file']}"
             attempt = attempt.retried(change, keep_sample="sample_failure" not in result)
             rendered = _keys(attempt, engine)
-        result |= _first_cause(attempts) | {
+        result |= _first_cause(attempts)
+        result |= {
             "attempts": attempts,
             "key": key,
             "yade_version": engine.version,
-            "reusable": result["status"] not in checks.ENVIRONMENTAL,
+            "reusable": result["status"] not in checks.ENVIRONMENTAL,  # of the reported cause
         }
         write_json_atomic(run_dir / RESULT_FILE, result)
         return TestRecord(result, run_dir, reused=False)
