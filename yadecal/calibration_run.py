@@ -30,7 +30,7 @@ from yadecal.failure_line import LineRun, design, fit_records, write_outputs
 from yadecal.journal import Journal
 from yadecal.progress import Progress
 from yadecal.runner import run_test
-from yadecal.store import RunStore, write_json_atomic
+from yadecal.store import RunStore, write_atomic, write_json_atomic
 
 
 @dataclass(frozen=True)
@@ -220,7 +220,8 @@ def write_report(config: Config, outcome: Outcome, evaluator: YadeEvaluator, out
         | {f"param.{name}": value for name, value in it["parameters"].items()}
         for it in outcome.iterations
     ]
-    pd.DataFrame(rows).to_csv(out / "iterations.csv", index=False)
+    table = pd.DataFrame(rows)
+    write_atomic(out / "iterations.csv", lambda tmp: table.to_csv(tmp, index=False))
     plot_convergence(outcome.iterations, problem_of(config).target, out / "convergence.png")
 
 

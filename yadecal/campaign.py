@@ -44,7 +44,7 @@ from yadecal.runner import (
     test_key,
 )
 from yadecal.scripts import render_shear_script
-from yadecal.store import RunStore, write_json_atomic
+from yadecal.store import RunStore, write_atomic, write_json_atomic
 
 PLAN_FILE = "campaign.json"
 MAX_CAMPAIGN_TESTS = 100_000  # each is planned (script rendered, key hashed) before any runs
@@ -404,9 +404,7 @@ def write_outputs(campaign: Campaign, run: CampaignRun, out: Path) -> pd.DataFra
     """points.csv, tests.csv and the plots; returns the points table."""
     points = points_table(campaign, run)
     for name, table in (("points.csv", points), ("tests.csv", tests_table(run))):
-        tmp = out / f"{name}.tmp"
-        table.to_csv(tmp, index=False)
-        tmp.replace(out / name)
+        write_atomic(out / name, lambda tmp, table=table: table.to_csv(tmp, index=False))
     if any(line.fits for line in run.lines):
         base = campaign.design.base if isinstance(campaign.design, OneAtATime) else None
         plot_parameters(points, campaign.parameters, out / "parameters.png", base=base)

@@ -19,7 +19,7 @@ from yadecal.fitting import STRENGTHS, FitError, LineFit, fit_table
 from yadecal.plots import plot_curves, plot_failure_line
 from yadecal.progress import Progress
 from yadecal.runner import RecordCounts, ShearTest, TestRecord, run_test
-from yadecal.store import RunStore, write_json_atomic
+from yadecal.store import RunStore, write_atomic, write_json_atomic
 
 TEST_COLUMNS = [
     "normal_stress_pa", "seed", "status", "peak_shear_stress_pa", "residual_shear_stress_pa",
@@ -102,9 +102,7 @@ def run_failure_line(
 def write_outputs(line: LineRun, config: Config, out: Path) -> None:
     """tests.csv, failure_line.json and the plots of a failure line, into `out`."""
     table = line.table()
-    tmp = out / "tests.csv.tmp"
-    table.to_csv(tmp, index=False)
-    tmp.replace(out / "tests.csv")
+    write_atomic(out / "tests.csv", lambda tmp: table.to_csv(tmp, index=False))
     summary = {
         strength: line.fits[strength].to_dict() if strength in line.fits
         else {"error": line.fit_errors[strength]}

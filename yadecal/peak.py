@@ -6,7 +6,9 @@ The largest logged value is the noisiest statistic of such a curve (it picks the
 stick event, which varies from packing to packing). Averaging over a travel window of about
 a particle diameter smooths the stick-slip events and keeps the meaning "peak"; dividing by
 the normal stress measured in the same window removes the servo's share of the swings.
-benchmarks/peak_estimators.py compares them on repeats; ESTIMATOR is its winner.
+benchmarks/peak_estimators.py compares them on repeats. On 16 repeats none was measurably
+less noisy than the largest row, so analysis.summarize keeps that; these are the candidates
+the benchmark measures, kept here so a newer scene can be measured again.
 """
 
 from __future__ import annotations

@@ -1,9 +1,10 @@
 """Content-addressed run directories: re-running a test is finding it.
 
 A run directory is named by a hash of what determines its result (the rendered script and
-the YADE version). A run counts as finished only when its `result.json` exists; that file is
-written last and atomically, so a directory left half-written by a kill is recognised and
-run again from scratch.
+the YADE version). A run counts as finished only when its `result.json` exists and does not
+say `"reusable": false` (a failure of the machine); that file is written last and
+atomically, so a directory left half-written by a kill is recognised and run again from
+scratch.
 """
 
 from __future__ import annotations
