@@ -71,3 +71,12 @@ def test_split_box_summary_reports_lips_weight_and_area():
     assert summary["area_at_peak_m2"] == pytest.approx((0.028 - disp[8]) * 0.012)
     assert summary["area_at_end_m2"] == pytest.approx(0.026 * 0.012)
     assert split_box_summary(log.drop(columns="upper_weight_n"), 0.002) == {}
+
+
+def test_the_script_steps_in_its_own_thread_without_polling_waits():
+    """O.run(n, True) polls every 40 ms for the end of the run: the script must step with
+    O.step() (same steps, bit for bit: checked on tiny.toml) and never wait on O.run."""
+    for mode in ("test", "prepare"):
+        script = render_shear_script(tiny_config(), 20e3, seed=1, mode=mode)
+        assert "O.run(" not in script
+        assert "O.step()" in script
