@@ -81,15 +81,23 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=1, help="tests per count (timing repeats)")
     p.add_argument("--normal-stress", type=float, default=None,
                    help="Pa [default: the middle of shear.normal_stresses]")
+    p.add_argument("--displacement", type=float, default=None,
+                   help="shear travel, m [default: the config's]; a shorter travel keeps "
+                        "10,000 spheres affordable, the cost per step is that of the shear")
+    p.add_argument("--threads", type=int, default=1, help="OpenMP threads per YADE process")
+    p.add_argument("--name", default=NAME, help=f"results file stem [default: {NAME}]")
     args = p.parse_args()
     counts = ([int(c) for c in args.counts.split(",")] if args.counts
               else list(QUICK_COUNTS if args.quick else FULL_COUNTS))
 
     base = benchlib.load(args.config)
+    base = replace(base, yade=replace(base.yade, engine_timings=True, threads=args.threads))
+    if args.displacement:
+        base = benchlib.with_shear(base, displacement=args.displacement)
     stresses = sorted(base.shear.normal_stresses)
     sigma = args.normal_stress or stresses[len(stresses) // 2]
     info = benchlib.machine(base.yade.executable)
-    report = benchlib.Report(NAME, "Time per shear test against particle count", args, info)
+    report = benchlib.Report(args.name, "Time per shear test against particle count", args, info)
     engine = find_engine(base.yade.executable)
     startup = import_time(engine)
     log(f"YADE interpreter start + import: {startup:.2f} s")
@@ -112,7 +120,12 @@ def main() -> None:
                 rows.append(row)
                 log(f"  {row['wall_s']:.1f} s ({row['status']}), shear "
                     f"{row['shear_steps_per_s']:.0f} steps/s")
+                _publish(report, rows, args, sigma, counts, startup)  # as it goes
 
+
+def _publish(report, rows, args, sigma, counts, startup) -> None:
+    """Write the tables of the tests finished so far (a long run keeps what it measured)."""
+    report.sections.clear()
     report.add("Time per test", benchlib.table(rows, [
         "count", "box_mm", "fill", "status", "wall_s", "prepare_s", "consolidate_s",
         "shear_s", "other_s", "settle_steps", "consolidate_steps", "shear_steps",
@@ -126,6 +139,8 @@ def main() -> None:
         "other_pct": _pct(r["other_s"], r["wall_s"]),
     } for r in rows]
     report.add("Where the time goes (% of the test's wall time)", benchlib.table(shares))
+    report.add("Where each phase's time goes (YADE's engine timings, % of the phase)",
+               benchlib.table(_engine_shares(rows)))
     exponents = _exponents(rows)
     if exponents:
         report.add("Power-law fit time ~ count^k", benchlib.table(
@@ -138,11 +153,35 @@ def main() -> None:
         "config": str(args.config),
         "normal_stress_pa": sigma,
         "counts": counts,
+        "threads": args.threads,
         "yade_startup_s": startup,
         "rows": rows,
         "shares_pct": shares,
         "power_law_exponents": exponents,
     })
+
+
+ENGINES = ("InteractionLoop", "newton", "InsertionSortCollider", "servo_runner")
+
+
+def _engine_shares(rows: list[dict]) -> list[dict]:
+    """Per test and phase: each engine's share, and the script's Python outside the engines
+    (the phase's wall time less every engine's)."""
+    out = []
+    for r in rows:
+        phases = r["phases"]
+        for phase, spent in (phases.get("engine_s") or {}).items():
+            wall = phases.get(f"{phase}_s")
+            if not wall:
+                continue
+            row = {"count": r["count"], "phase": phase, "wall_s": wall}
+            for name in ENGINES:
+                row[f"{name}_pct"] = _pct(spent.get(name, 0.0), wall)
+            others = sum(v for k, v in spent.items() if k not in ENGINES)
+            row["other_engines_pct"] = _pct(others, wall)
+            row["python_pct"] = _pct(wall - sum(spent.values()), wall)
+            out.append(row)
+    return out
 
 
 def _pct(part, whole):

@@ -180,6 +180,16 @@ class _Choice:
         return value
 
 
+class _Flag:
+    def describe(self) -> str:
+        return "true or false"
+
+    def __call__(self, value: object, key: str) -> bool:
+        if not isinstance(value, bool):
+            raise _Invalid(key, f"expected {self.describe()}, got {_found(value)}")
+        return value
+
+
 class _Text:
     def describe(self) -> str:
         return "a string"
@@ -227,6 +237,8 @@ class YadeSection:
     executable: str = _key(_Text(), "yade")
     threads: int = _key(_Number(1, 1024, integer=True), 1)
     timeout_s: float = _key(_Number(0, 1e7, lo_open=True), 1800.0)  # 1e7 s: four months
+    # YADE's own timing of every engine, per phase, in result.json phases.engine_s
+    engine_timings: bool = _key(_Flag(), False)
 
 
 @dataclass(frozen=True, kw_only=True)
