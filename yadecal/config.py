@@ -301,6 +301,9 @@ class ShearSection:
     preparation_friction_deg: float | None = _key(_ANGLE, None)
     # Consolidation ends when YADE's unbalanced force is below this (and the stress is held).
     consolidation_unbalanced: float = _key(_Number(0, 1, lo_open=True, hi_open=True), 0.02)
+    # Tests that differ only in cohesion continue from one saved consolidated state (bonds
+    # form after consolidation); false: every test consolidates its own.
+    reuse_consolidation: bool = _key(_Flag(), True)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -3,7 +3,9 @@
 The settled sample of one seed and one set of micro-parameters is prepared once (its own
 content-addressed run) and loaded by every normal stress of that seed. A test that prepares
 its own sample goes through the same save-and-load step, so both paths start the
-consolidation from identical spheres.
+consolidation from identical spheres. The consolidated scene of a sample and normal stress
+is saved once too (shear.reuse_consolidation) and continued by every cohesion: bonds form
+after consolidation, so a calibration step that changes only cohesion skips it.
 
 A failed attempt that a retry can cure (see checks.retry_change) is moved to
 `attempt-N/` inside the run directory and the test runs again with a smaller timestep or
@@ -18,6 +20,7 @@ import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 from yadecal import checks
 from yadecal.analysis import summarize
@@ -28,6 +31,7 @@ from yadecal.store import RESULT_FILE, RunStore, content_key, write_json_atomic
 
 SCRIPT_FILE = "shear.py"
 SAMPLE_FILE = "sample.json"
+CONSOLIDATED_FILE = "consolidated.bin.gz"
 
 
 @dataclass(frozen=True)
@@ -116,27 +120,52 @@ def sample_script(test: ShearTest) -> str:
     )
 
 
-def test_script(test: ShearTest, sample_key: str | None) -> str:
+def consolidation_script(test: ShearTest, sample_key: str) -> str:
+    """Consolidation does not depend on cohesion: bonds are made after it."""
+    config = test.config.with_material(normal_cohesion=0.0, shear_cohesion=0.0)
+    return render_shear_script(
+        config, test.normal_stress, test.seed, mode="consolidate",
+        sample_file=f"../../samples/{sample_key}/{SAMPLE_FILE}", own_sample=False,
+        consolidated_file=CONSOLIDATED_FILE,
+    )
+
+
+def test_script(test: ShearTest, sample_key: str | None, consolidation_key: str | None) -> str:
     if sample_key is None:
         return render_shear_script(test.config, test.normal_stress, test.seed)
+    consolidated = (None if consolidation_key is None
+                    else f"../../consolidated/{consolidation_key}/{CONSOLIDATED_FILE}")
     return render_shear_script(
         test.config,
         test.normal_stress,
         test.seed,
         sample_file=f"../../samples/{sample_key}/{SAMPLE_FILE}",
         own_sample=False,
+        consolidated_file=consolidated,
     )
 
 
-def _keys(test: ShearTest, engine: YadeEngine) -> tuple[str | None, str, str]:
+class Rendered(NamedTuple):
+    """The scripts of a test and the store keys they hash to."""
+
+    sample_key: str | None
+    consolidation_key: str | None
+    script: str
+    key: str
+
+
+def _keys(test: ShearTest, engine: YadeEngine) -> Rendered:
     sample_key = content_key(sample_script(test), engine.version) if test.shared_sample else None
-    script = test_script(test, sample_key)
-    return sample_key, script, content_key(script, engine.version)
+    consolidation_key = None
+    if sample_key is not None and test.config.shear.reuse_consolidation:
+        consolidation_key = content_key(consolidation_script(test, sample_key), engine.version)
+    script = test_script(test, sample_key, consolidation_key)
+    return Rendered(sample_key, consolidation_key, script, content_key(script, engine.version))
 
 
 def test_key(test: ShearTest, engine: YadeEngine) -> str:
     """The run-store key of a test, without running anything."""
-    return _keys(test, engine)[2]
+    return _keys(test, engine).key
 
 
 def run_test(
@@ -145,7 +174,7 @@ def run_test(
     """Find the test in the store or run it; `on_start` fires only when YADE really runs."""
     engine = find_engine(test.config.yade.executable)
     rendered = _keys(test, engine)
-    key = rendered[2]
+    key = rendered.key
     found = store.finished("tests", key)
     if found is not None:
         return TestRecord(found, store.directory("tests", key), reused=True)
@@ -200,23 +229,26 @@ def _first_cause(attempts: list[dict]) -> dict:
 
 
 def _attempt(
-    test: ShearTest,
-    store: RunStore,
-    engine: YadeEngine,
-    run_dir: Path,
-    rendered: tuple[str | None, str, str],
+    test: ShearTest, store: RunStore, engine: YadeEngine, run_dir: Path, rendered: Rendered
 ) -> dict:
-    """One YADE run of `test`, whose sample key and script `rendered` holds (from _keys)."""
-    sample_key, script, _ = rendered
-    result = _base_result(test) | {"sample_key": sample_key}
-    if sample_key is not None:
-        failure = _ensure_sample(test, store, engine, sample_key)
+    """One YADE run of `test`, after the shared sample and consolidation it continues."""
+    result = _base_result(test) | {"sample_key": rendered.sample_key}
+    consolidation_s = 0.0
+    if rendered.sample_key is not None:
+        failure = _ensure_sample(test, store, engine, rendered.sample_key)
         if failure is not None:
             return result | failure
-    (run_dir / SCRIPT_FILE).write_text(script)
+    if rendered.consolidation_key is not None:
+        failure, stage = _ensure_consolidation(test, store, engine, rendered)
+        result["consolidation"] = stage
+        if failure is not None:
+            return result | failure
+        consolidation_s = stage["wall_time_s"]
+    (run_dir / SCRIPT_FILE).write_text(rendered.script)
     outcome, run = _run(test, engine, run_dir)
     return result | _assess(test, run) | {
-        "wall_time_s": outcome.wall_time_s,
+        # the cost of this test: its own process and the consolidation it waited for
+        "wall_time_s": outcome.wall_time_s + consolidation_s,
         "stderr_file": "stderr.txt",
     }
 
@@ -251,6 +283,28 @@ def _archive(run_dir: Path, number: int) -> None:
             shutil.move(path, archive / path.name)
 
 
+def _ensure_stage(
+    test: ShearTest, store: RunStore, engine: YadeEngine, kind: str, key: str, script: str
+) -> tuple[dict, bool]:
+    """Run a stage that tests share (a sample preparation, a consolidation) once per key;
+    returns its result and whether it was found already done."""
+    with store.claim(kind, key):
+        found = store.finished(kind, key)
+        if found is not None:
+            return found, True
+        run_dir = store.fresh_directory(kind, key)
+        (run_dir / SCRIPT_FILE).write_text(script)
+        outcome, run = _run(test, engine, run_dir)
+        failure = checks.first_failure(run, checks.PREPARATION_CHECKS)
+        found = _failure_record(failure, run) if failure else {"status": "ok"}
+        found |= {
+            "wall_time_s": outcome.wall_time_s,
+            "reusable": found["status"] not in checks.ENVIRONMENTAL,
+        }
+        write_json_atomic(run_dir / RESULT_FILE, found)
+        return found, False
+
+
 def _ensure_sample(
     test: ShearTest, store: RunStore, engine: YadeEngine, sample_key: str
 ) -> dict | None:
@@ -258,19 +312,7 @@ def _ensure_sample(
 
     The record names the preparation's own stderr (relative to the test's run directory)
     and its wall time, so the user is sent to a file that exists."""
-    with store.claim("samples", sample_key):
-        found = store.finished("samples", sample_key)
-        if found is None:
-            run_dir = store.fresh_directory("samples", sample_key)
-            (run_dir / SCRIPT_FILE).write_text(sample_script(test))
-            outcome, run = _run(test, engine, run_dir)
-            failure = checks.first_failure(run, checks.PREPARATION_CHECKS)
-            found = _failure_record(failure, run) if failure else {"status": "ok"}
-            found |= {
-                "wall_time_s": outcome.wall_time_s,
-                "reusable": found["status"] not in checks.ENVIRONMENTAL,
-            }
-            write_json_atomic(run_dir / RESULT_FILE, found)
+    found, _ = _ensure_stage(test, store, engine, "samples", sample_key, sample_script(test))
     if found["status"] == "ok":
         return None
     return found | {
@@ -278,6 +320,25 @@ def _ensure_sample(
         "failure_message": f"sample preparation failed: {found['failure_message']}",
         "stderr_file": f"../../samples/{sample_key}/stderr.txt",
     }
+
+
+def _ensure_consolidation(
+    test: ShearTest, store: RunStore, engine: YadeEngine, rendered: Rendered
+) -> tuple[dict | None, dict]:
+    """Consolidate the sample at the test's normal stress once; returns a failure record
+    (or None) and what the result reports of the stage: its key, whether it was reused,
+    the seconds it cost this test."""
+    key = rendered.consolidation_key
+    script = consolidation_script(test, rendered.sample_key)
+    found, reused = _ensure_stage(test, store, engine, "consolidated", key, script)
+    stage = {"key": key, "reused": reused,
+             "wall_time_s": 0.0 if reused else found["wall_time_s"]}
+    if found["status"] == "ok":
+        return None, stage
+    return found | {
+        "failure_message": f"consolidation failed: {found['failure_message']}",
+        "stderr_file": f"../../consolidated/{key}/stderr.txt",
+    }, stage
 
 
 def _base_result(test: ShearTest) -> dict:

@@ -106,9 +106,12 @@ def render_shear_script(
     sample_file: str = "sample.json",
     own_sample: bool = True,
     protocol: Protocol | None = None,
+    consolidated_file: str | None = None,
 ) -> str:
-    """The YADE script of one shear test (mode "test") or of a sample preparation ("prepare")."""
-    if mode not in ("test", "prepare"):
+    """The YADE script of one shear test (mode "test"), of a sample preparation ("prepare")
+    or of a consolidation ("consolidate": saves the loaded scene to `consolidated_file`, from
+    which a test with that file continues)."""
+    if mode not in ("test", "prepare", "consolidate"):
         raise ValueError(f"unknown script mode {mode!r}")
     protocol = protocol or Protocol.for_config(config)
     return (
@@ -119,6 +122,7 @@ def render_shear_script(
             mode=mode,
             sample_file=sample_file,
             own_sample=own_sample,
+            consolidated_file=consolidated_file,
             seed=int(seed),
             box=config.box,
             particles=config.particles,

@@ -71,7 +71,8 @@ def file_lock(path: Path, blocking: bool = True) -> Iterator[bool]:
 
 
 class RunStore:
-    """`root/tests/<key>/` for shear tests, `root/samples/<key>/` for prepared samples."""
+    """`root/tests/<key>/` for shear tests, `root/samples/<key>/` for prepared samples,
+    `root/consolidated/<key>/` for consolidated scenes."""
 
     def __init__(self, root: Path):
         self.root = Path(root)

@@ -1,0 +1,45 @@
+"""Which tests share a consolidated state: the keys, without YADE."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from tests.conftest import tiny_config
+from yadecal.engine import YadeEngine
+from yadecal.runner import ShearTest, _keys
+
+ENGINE = YadeEngine(launcher="yade", interpreter="python3", module_dir="/nowhere",
+                    version="2023.02a")
+
+
+def keys(sigma=20e3, seed=1, **material):
+    return _keys(ShearTest(tiny_config(material=material), sigma, seed), ENGINE)
+
+
+def test_cohesion_alone_shares_the_consolidation_and_not_the_test():
+    low, high = keys(normal_cohesion=5e4), keys(normal_cohesion=2e5, shear_cohesion=1e5)
+    assert low.consolidation_key == high.consolidation_key
+    assert low.sample_key == high.sample_key
+    assert low.key != high.key
+    assert f"consolidated/{low.consolidation_key}/consolidated.bin.gz" in low.script
+
+
+def test_friction_stiffness_rolling_stress_and_seed_each_consolidate_anew():
+    base = keys().consolidation_key
+    for other in (keys(friction_deg=30.0), keys(young=8e7), keys(rolling_eta=0.1),
+                  keys(sigma=30e3), keys(seed=2)):
+        assert other.consolidation_key != base
+
+
+def test_without_reuse_each_test_consolidates_in_its_own_script():
+    config = tiny_config(shear={"reuse_consolidation": False})
+    rendered = _keys(ShearTest(config, 20e3, 1), ENGINE)
+    assert rendered.consolidation_key is None
+    assert "CONSOLIDATED_FILE = None" in rendered.script
+    assert rendered.key != keys().key
+
+
+def test_own_samples_consolidate_in_the_test_script():
+    config = tiny_config()
+    rendered = _keys(dataclasses.replace(ShearTest(config, 20e3, 1), shared_sample=False), ENGINE)
+    assert rendered.sample_key is None and rendered.consolidation_key is None

@@ -1,0 +1,51 @@
+"""A consolidated state saved by one test and continued by another with real YADE: the
+continuation is the same simulation, bit for bit, and takes the new test's cohesion."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from tests.conftest import tiny_config
+from yadecal import runner
+from yadecal.runner import ShearTest, run_test
+from yadecal.store import RunStore
+
+pytestmark = pytest.mark.yade
+
+SHORT = {"displacement": 0.0005, "log_points": 10}
+
+
+def cohesive(cohesion: float, **shear):
+    return tiny_config(material={"normal_cohesion": cohesion, "shear_cohesion": cohesion},
+                       shear=SHORT | shear)
+
+
+def test_a_reused_consolidation_gives_the_fresh_result_and_the_new_cohesion(tmp_path):
+    fresh = run_test(ShearTest(cohesive(5e4), 20e3, 1), RunStore(tmp_path / "one"))
+    shared = RunStore(tmp_path / "two")
+    strong = run_test(ShearTest(cohesive(4e5), 20e3, 1), shared)
+    reused = run_test(ShearTest(cohesive(5e4), 20e3, 1), shared)
+    for record in (fresh, strong, reused):
+        assert record.ok, record.result
+    assert fresh.result["consolidation"]["reused"] is False
+    assert strong.result["consolidation"]["reused"] is False
+    assert reused.result["consolidation"] == {
+        "key": strong.result["consolidation"]["key"], "reused": True, "wall_time_s": 0.0}
+    logs = [pd.read_csv(r.run_dir / "force_log.csv") for r in (fresh, strong, reused)]
+    pd.testing.assert_frame_equal(logs[0], logs[2], check_exact=True)
+    # the same consolidated packing, bonded with 8 x the cohesion: same bonds, stronger
+    assert logs[1]["n_bonds"].iloc[0] == logs[0]["n_bonds"].iloc[0] > 0
+    assert logs[1]["lid_height_m"].iloc[0] == logs[0]["lid_height_m"].iloc[0]
+    assert strong.result["peak_shear_stress_pa"] > 1.2 * fresh.result["peak_shear_stress_pa"]
+
+
+def test_a_failed_consolidation_is_the_tests_failure_and_names_its_stderr(tmp_path, monkeypatch):
+    original = runner.consolidation_script
+    monkeypatch.setattr(runner, "consolidation_script", lambda *a: original(*a).replace(
+        "    save_consolidated()", "    raise RuntimeError('injected failure')"))
+    record = run_test(ShearTest(cohesive(5e4), 20e3, 1), RunStore(tmp_path))
+    assert record.result["status"] == "script_error", record.result
+    assert record.result["failure_message"].startswith("consolidation failed:")
+    assert "injected failure" in (record.run_dir / record.result["stderr_file"]).read_text()
+    assert not (record.run_dir / "force_log.csv").exists()
