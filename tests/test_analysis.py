@@ -157,3 +157,14 @@ def test_ragged_csv(tmp_path):
     with path.open("a") as f:
         f.write("1,2,3,4,5,6,7,8,9,10,11,12,13\n")
     assert_fails(path, "CSV")
+
+
+def test_a_test_stopped_after_its_peak_has_a_peak_and_no_residual():
+    log = synthetic_log()
+    short = log[log["shear_displacement_m"] <= 0.5 * TRAVEL]
+    summary = summarize(short, TARGET, TRAVEL, stopped_after_peak=True)
+    assert summary.peak_shear_stress_pa == pytest.approx(8000.0, rel=1e-3)
+    assert summary.residual_shear_stress_pa is None and summary.residual_window_m is None
+    assert summary.final_displacement_m == pytest.approx(0.5 * TRAVEL)
+    with pytest.raises(ForceLogError, match="cut short"):  # unless it says it stopped
+        summarize(short, TARGET, TRAVEL)

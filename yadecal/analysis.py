@@ -102,25 +102,31 @@ class ShearSummary:
     servo_max_rel_error: float
     peak_shear_stress_pa: float
     peak_displacement_m: float
-    residual_shear_stress_pa: float
+    residual_shear_stress_pa: float | None  # None: the shear stopped after the peak
     final_displacement_m: float
     n_rows: int
     travel_m: float
 
     @property
-    def residual_window_m(self) -> tuple[float, float]:
+    def residual_window_m(self) -> tuple[float, float] | None:
         """Displacement range averaged for the residual strength (the last part of the travel)."""
+        if self.residual_shear_stress_pa is None:
+            return None
         return (1.0 - RESIDUAL_FRACTION) * self.travel_m, self.final_displacement_m
 
     def to_dict(self) -> dict:
         return asdict(self)
 
 
-def summarize(log: pd.DataFrame, target_normal_stress_pa: float, travel_m: float) -> ShearSummary:
+def summarize(
+    log: pd.DataFrame, target_normal_stress_pa: float, travel_m: float,
+    stopped_after_peak: bool = False,
+) -> ShearSummary:
     """Reduce a validated log to peak/residual strength and servo quality.
 
     Windows are fractions of the configured travel (not of the logged travel) so every test of a
-    campaign is averaged over the same displacement range.
+    campaign is averaged over the same displacement range; a test that shear.stop_after_peak
+    ended early has no residual, and its servo window is a fraction of the travel it made.
     """
     if target_normal_stress_pa <= 0:
         raise ValueError(f"target normal stress must be > 0, got {target_normal_stress_pa}")
@@ -132,15 +138,16 @@ def summarize(log: pd.DataFrame, target_normal_stress_pa: float, travel_m: float
     sigma = log["normal_stress_pa"].to_numpy(dtype=float)
 
     final = float(disp[-1])
-    if final < MIN_TRAVEL_FRACTION * travel_m:
+    window = min(travel_m, final) if stopped_after_peak else travel_m
+    if not stopped_after_peak and final < MIN_TRAVEL_FRACTION * travel_m:
         raise ForceLogError(
             f"{_where(log)}: cut short at {final:.6g} m of {travel_m:.6g} m travel "
             f"({100 * final / travel_m:.1f}% < {100 * MIN_TRAVEL_FRACTION:.0f}%)"
         )
 
-    # Both windows contain at least the last row, because final >= 0.95 * travel.
-    settled = disp > SERVO_SETTLE_FRACTION * travel_m
-    residual = disp >= (1.0 - RESIDUAL_FRACTION) * travel_m
+    # Both windows contain at least the last row: final >= 0.95 * travel, or the window is final.
+    settled = disp > SERVO_SETTLE_FRACTION * window
+    residual = disp >= (1.0 - RESIDUAL_FRACTION) * window
     peak = int(np.argmax(tau))
     rel_error = np.abs(sigma[settled] - target_normal_stress_pa) / target_normal_stress_pa
 
@@ -150,7 +157,7 @@ def summarize(log: pd.DataFrame, target_normal_stress_pa: float, travel_m: float
         servo_max_rel_error=float(rel_error.max()),
         peak_shear_stress_pa=float(tau[peak]),
         peak_displacement_m=float(disp[peak]),
-        residual_shear_stress_pa=float(tau[residual].mean()),
+        residual_shear_stress_pa=None if stopped_after_peak else float(tau[residual].mean()),
         final_displacement_m=final,
         n_rows=len(log),
         travel_m=float(travel_m),

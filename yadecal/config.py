@@ -304,6 +304,15 @@ class ShearSection:
     # Tests that differ only in cohesion continue from one saved consolidated state (bonds
     # form after consolidation); false: every test consolidates its own.
     reuse_consolidation: bool = _key(_Flag(), True)
+    # End each shear once the shear force has stayed below (1 - peak_drop) of its maximum for
+    # peak_drop_travel (m; default 15% of the displacement): a peak target needs no more.
+    stop_after_peak: bool = _key(_Flag(), False)
+    peak_drop: float = _key(_Number(0, 1, lo_open=True, hi_open=True), 0.2)
+    peak_drop_travel: float | None = _key(_POSITIVE, None)
+
+    def drop_travel(self) -> float:
+        """The travel below the peak after which stop_after_peak ends the shear, m."""
+        return 0.15 * self.displacement if self.peak_drop_travel is None else self.peak_drop_travel
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -434,6 +443,9 @@ def _check_calibration(config: Config) -> None:
         return
     if config.target is None:
         raise _Invalid("target", "missing section [target], which [calibration] needs to aim at")
+    if config.target.strength == "residual" and config.shear.stop_after_peak:
+        raise _Invalid("shear.stop_after_peak", "ends each test after its peak, but "
+                       "target.strength = 'residual' needs the whole travel: set it to false")
     names = {p.name for p in calibration.parameters}
     if "cohesion" in names and (clash := sorted(names & {"normal_cohesion", "shear_cohesion"})):
         raise _Invalid(

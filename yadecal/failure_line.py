@@ -23,7 +23,8 @@ from yadecal.store import RunStore, write_atomic, write_json_atomic
 
 TEST_COLUMNS = [
     "normal_stress_pa", "seed", "status", "peak_shear_stress_pa", "residual_shear_stress_pa",
-    "peak_displacement_m", "measured_normal_stress_pa", "servo_max_rel_error",
+    "peak_displacement_m", "final_displacement_m", "stop_reason",
+    "measured_normal_stress_pa", "servo_max_rel_error",
     "inertial_number", "n_particles", "n_escaped", "wall_time_s", "failure_message",
 ]
 
@@ -73,7 +74,12 @@ MIN_TESTS = 2
 def fit_records(records: list[TestRecord]) -> LineRun:
     table = LineRun(records, {}, {}).table()
     fits, errors = {}, {}
+    stopped = sum(r.result.get("stop_reason") == "peak_passed" for r in records)
     for strength in STRENGTHS:
+        if strength == "residual" and stopped:
+            errors[strength] = (f"not measured: {stopped} test(s) ended after the peak "
+                                "(shear.stop_after_peak)")
+            continue
         try:
             fits[strength] = fit_table(table, strength, min_tests=MIN_TESTS)
         except FitError as err:

@@ -49,14 +49,15 @@ def plot_shear_curve(
         linewidth=1,
         label=f"target normal {summary.normal_stress_pa * KPA:.3g} kPa",
     )
-    start, end = summary.residual_window_m
-    ax.axvspan(
-        start * MM,
-        end * MM,
-        color="tab:orange",
-        alpha=0.15,
-        label=f"residual window, mean {summary.residual_shear_stress_pa * KPA:.3g} kPa",
-    )
+    if summary.residual_window_m is not None:  # None: stopped after the peak
+        start, end = summary.residual_window_m
+        ax.axvspan(
+            start * MM,
+            end * MM,
+            color="tab:orange",
+            alpha=0.15,
+            label=f"residual window, mean {summary.residual_shear_stress_pa * KPA:.3g} kPa",
+        )
     ax.plot(
         summary.peak_displacement_m * MM,
         summary.peak_shear_stress_pa * KPA,

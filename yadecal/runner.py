@@ -367,8 +367,11 @@ def _assess(test: ShearTest, run: checks.FinishedRun) -> dict:
     from yadecal.analysis import shear_band_thickness, split_box_summary
 
     scene = run.scene
-    summary = summarize(run.log, test.normal_stress, test.config.shear.displacement)
+    stop = scene["phases"].get("stop") or {"reason": "full_travel"}
+    stopped = stop["reason"] == "peak_passed"
+    summary = summarize(run.log, test.normal_stress, test.config.shear.displacement, stopped)
     result = summary.to_dict() | {
+        "stop_reason": stop["reason"],
         "n_particles": scene["n_particles"],
         "n_escaped": scene["n_escaped"],
         "steps": scene["steps"],
@@ -381,7 +384,9 @@ def _assess(test: ShearTest, run: checks.FinishedRun) -> dict:
         ),
         "shear_band_thickness_m": shear_band_thickness(scene),
         "consolidation_unbalanced_force": scene["phases"].get("consolidate_unbalanced"),
-        **split_box_summary(run.log, test.config.shear.displacement),
+        **split_box_summary(
+            run.log, summary.final_displacement_m if stopped else test.config.shear.displacement
+        ),
         **{k: scene[k] for k in ("nominal_area_m2", "contact_friction_deg",
                                  "duplicate_wall_contacts") if k in scene},
         "phases": scene["phases"],

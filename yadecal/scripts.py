@@ -135,6 +135,7 @@ def render_shear_script(
             gap_per_min_radius=GAP_PER_MIN_RADIUS,
             normal_stress=float(normal_stress),
             shear=config.shear,
+            peak_drop_travel=config.shear.drop_travel(),
             engine_timings=config.yade.engine_timings,
             protocol=protocol,
         )

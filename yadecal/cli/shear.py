@@ -74,12 +74,16 @@ def _single(test: ShearTest, store: RunStore, out: Path) -> None:
             f"see {stderr}"
         )
     log = read_force_log(record.run_dir / "force_log.csv")
-    summary = summarize(log, test.normal_stress, test.config.shear.displacement)
+    stopped = result.get("stop_reason") == "peak_passed"
+    summary = summarize(log, test.normal_stress, test.config.shear.displacement, stopped)
     plot_shear_curve(log, summary, out / "shear_curve.png", title=test.label)
+    residual = (
+        f"stopped after the peak at {summary.final_displacement_m * 1e3:.2f} mm" if stopped
+        else f"residual {result['residual_shear_stress_pa']:.0f} Pa"
+    )
     click.echo(
         f"peak {result['peak_shear_stress_pa']:.0f} Pa at "
-        f"{result['peak_displacement_m'] * 1e3:.2f} mm, residual "
-        f"{result['residual_shear_stress_pa']:.0f} Pa, normal stress "
+        f"{result['peak_displacement_m'] * 1e3:.2f} mm, {residual}, normal stress "
         f"{result['measured_normal_stress_pa']:.0f} Pa "
         f"(servo error <= {result['servo_max_rel_error']:.1%}), "
         f"I = {result['inertial_number']:.1e}, {result['n_escaped']} escaped"
