@@ -423,3 +423,19 @@ def inertial_number(config: Config, scene: dict, normal_stress: float, band: boo
     thickness = shear_band_thickness(scene) if band else scene["sample_height_m"]
     rate = config.shear.velocity / thickness
     return rate * scene["mean_diameter_m"] * math.sqrt(config.particles.density / normal_stress)
+
+
+def consolidated_state(test: ShearTest, store: RunStore) -> Path:
+    """The saved consolidated scene of `test` (preparing and consolidating it if needed),
+    for work that starts where the shear would: timing the contact loop, other protocols."""
+    engine = find_engine(test.config.yade.executable)
+    rendered = _keys(test, engine)
+    if rendered.consolidation_key is None:
+        raise ValueError("a consolidated state needs a shared sample and "
+                         "shear.reuse_consolidation = true")
+    failure = _ensure_sample(test, store, engine, rendered.sample_key)
+    if failure is None:
+        failure, _ = _ensure_consolidation(test, store, engine, rendered)
+    if failure is not None:
+        raise RuntimeError(failure["failure_message"])
+    return store.directory("consolidated", rendered.consolidation_key) / CONSOLIDATED_FILE
