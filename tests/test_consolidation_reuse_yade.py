@@ -1,5 +1,6 @@
 """A consolidated state saved by one test and continued by another with real YADE: the
-continuation is the same simulation, bit for bit, and takes the new test's cohesion."""
+continuation is the same simulation, bit for bit, as a test that consolidates in its own
+run, and takes the new test's cohesion."""
 
 from __future__ import annotations
 
@@ -32,8 +33,12 @@ def test_a_reused_consolidation_gives_the_fresh_result_and_the_new_cohesion(tmp_
     assert strong.result["consolidation"]["reused"] is False
     assert reused.result["consolidation"] == {
         "key": strong.result["consolidation"]["key"], "reused": True, "wall_time_s": 0.0}
-    logs = [pd.read_csv(r.run_dir / "force_log.csv") for r in (fresh, strong, reused)]
+    alone = run_test(ShearTest(cohesive(5e4, reuse_consolidation=False), 20e3, 1), shared)
+    assert "consolidation" not in alone.result
+    logs = [pd.read_csv(r.run_dir / "force_log.csv") for r in (fresh, strong, reused, alone)]
     pd.testing.assert_frame_equal(logs[0], logs[2], check_exact=True)
+    # consolidating in the test's own run goes through the same save and load
+    pd.testing.assert_frame_equal(logs[0], logs[3], check_exact=True)
     # the same consolidated packing, bonded with 8 x the cohesion: same bonds, stronger
     assert logs[1]["n_bonds"].iloc[0] == logs[0]["n_bonds"].iloc[0] > 0
     assert logs[1]["lid_height_m"].iloc[0] == logs[0]["lid_height_m"].iloc[0]
