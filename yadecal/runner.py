@@ -233,24 +233,31 @@ def _attempt(
 ) -> dict:
     """One YADE run of `test`, after the shared sample and consolidation it continues."""
     result = _base_result(test) | {"sample_key": rendered.sample_key}
-    consolidation_s = 0.0
-    if rendered.sample_key is not None:
-        failure = _ensure_sample(test, store, engine, rendered.sample_key)
-        if failure is not None:
-            return result | failure
-    if rendered.consolidation_key is not None:
-        failure, stage = _ensure_consolidation(test, store, engine, rendered)
+    failure, stage = _shared_stages(test, store, engine, rendered)
+    if stage is not None:
         result["consolidation"] = stage
-        if failure is not None:
-            return result | failure
-        consolidation_s = stage["wall_time_s"]
+    if failure is not None:
+        return result | failure
     (run_dir / SCRIPT_FILE).write_text(rendered.script)
     outcome, run = _run(test, engine, run_dir)
     return result | _assess(test, run) | {
         # the cost of this test: its own process and the consolidation it waited for
-        "wall_time_s": outcome.wall_time_s + consolidation_s,
+        "wall_time_s": outcome.wall_time_s + (stage["wall_time_s"] if stage else 0.0),
         "stderr_file": "stderr.txt",
     }
+
+
+def _shared_stages(
+    test: ShearTest, store: RunStore, engine: YadeEngine, rendered: Rendered
+) -> tuple[dict | None, dict | None]:
+    """The shared sample, then the shared consolidation, each made once per key; returns the
+    first failure record (or None) and what the result reports of the consolidation."""
+    if rendered.sample_key is None:
+        return None, None
+    failure = _ensure_sample(test, store, engine, rendered.sample_key)
+    if failure is not None or rendered.consolidation_key is None:
+        return failure, None
+    return _ensure_consolidation(test, store, engine, rendered)
 
 
 def _run(
@@ -433,9 +440,7 @@ def consolidated_state(test: ShearTest, store: RunStore) -> Path:
     if rendered.consolidation_key is None:
         raise ValueError("a consolidated state needs a shared sample and "
                          "shear.reuse_consolidation = true")
-    failure = _ensure_sample(test, store, engine, rendered.sample_key)
-    if failure is None:
-        failure, _ = _ensure_consolidation(test, store, engine, rendered)
+    failure, _ = _shared_stages(test, store, engine, rendered)
     if failure is not None:
         raise RuntimeError(failure["failure_message"])
     return store.directory("consolidated", rendered.consolidation_key) / CONSOLIDATED_FILE
