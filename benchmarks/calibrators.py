@@ -26,12 +26,30 @@ The black-box methods stop as soon as an evaluated point is within tolerance (a 
 exception raised from the objective), or when the budget cannot pay for the next
 evaluation (a population method evaluates the affordable part of its last population).
 
+Issue 14's comparison adds three things, each an option:
+- `--pilot`: yadecal's pilot (two lines of new seeds at the config's start, in a store of its
+  own) measures the noise per test, and every method then evaluates lines with the repeats
+  per normal stress its plan asks for (the tests near the final point for standard errors of
+  half the tolerances, at most `--max-repeats`): same seeds and repeats per line for all.
+- `--resume DIR`: run in DIR and continue there. A finished run's row is read back from
+  DIR/METHOD/startN/run.json; an unfinished one is run again from the start, every test it had
+  finished coming back from its run store (the methods are deterministic), so a run that
+  outlives a session loses only its running tests. DIR/settings.json records what the rows
+  depend on; a rerun with other settings stops and names them.
+- `--truth NAME=VALUE,...`: the micro-parameters the target line was made at; each run reports
+  its final point's distance from them (and yadecal whether its intervals hold them).
+
     python3 -m benchmarks.calibrators [--quick] [--starts 3] [--methods yadecal,nelder-mead,cma]
+    python3 -m benchmarks.calibrators --config benchmarks/configs/comparison_600.toml --pilot \
+        --truth friction_deg=20,cohesion=1e5 --methods yadecal,nelder-mead,cma \
+        --resume /work/comparison600 --name calibrators_600
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
+import json
 import math
 import sys
 import time
@@ -50,10 +68,10 @@ from yadecal.calibration.calibrator import (
     calibrate,
 )
 from yadecal.calibration.journal import Journal
-from yadecal.calibration.run import YadeEvaluator, problem_of
+from yadecal.calibration.run import YadeEvaluator, problem_of, run_pilot
 from yadecal.config import load_config
 from yadecal.sim.executors import LocalExecutor
-from yadecal.sim.store import SAMPLES, RunStore
+from yadecal.sim.store import SAMPLES, RunStore, write_atomic
 
 NAME = "calibrators"
 METHODS = ("yadecal", "nelder-mead", "cma", "grainlearning")
@@ -170,8 +188,9 @@ def run_yadecal(problem, counter: Counter, start: dict, budget: int, directory: 
                             lambda message: log(f"{tag} {message}"))
     except CalibrationError as error:
         return False, f"error: {error}", {}
+    intervals = {r.name: [r.low, r.high] for r in outcome.identification.parameters}
     extra = {"yadecal_status": outcome.status.name, "yadecal_n_simulations": outcome.n_simulations,
-             "final_parameters": outcome.parameters}
+             "final_parameters": outcome.parameters, "intervals": intervals}
     return outcome.status is Status.CONVERGED, f"{outcome.status.name}: {outcome.message}", extra
 
 
@@ -318,16 +337,118 @@ def arguments():
     p.add_argument("--cma-seed", type=int, default=1)
     p.add_argument("--gl-samples", type=int, default=7,
                    help="GrainLearning samples per iteration")
+    p.add_argument("--pilot", action="store_true",
+                   help="run yadecal's pilot first and give every method lines of the repeats "
+                        "per normal stress its plan asks for")
+    p.add_argument("--max-repeats", type=int, default=8,
+                   help="cap on the pilot's repeats per normal stress [default: 8]")
+    p.add_argument("--resume", type=Path, default=None, metavar="DIR",
+                   help="run in DIR and continue there: finished runs are read back, an "
+                        "unfinished one reruns with its finished tests reused")
+    p.add_argument("--truth", default=None, metavar="NAME=VALUE,...",
+                   help="the micro-parameters the target was made at (reported distances)")
+    p.add_argument("--name", default=NAME,
+                   help=f"report name: results/NAME.json and .md [default: {NAME}]")
     args = p.parse_args()
     methods = [m.strip() for m in (args.methods or ",".join(METHODS)).split(",") if m.strip()]
     if unknown := sorted(set(methods) - set(METHODS)):
         p.error(f"unknown methods {unknown}; choose from {', '.join(METHODS)}")
+    try:
+        args.truth = parse_truth(args.truth)
+    except ValueError as error:
+        p.error(f"--truth: {error}")
+    if args.max_repeats < 1:
+        p.error("--max-repeats must be at least 1")
     return args, methods
 
 
+def parse_truth(text: str | None) -> dict[str, float]:
+    """'friction_deg=20,cohesion=1e5' -> {"friction_deg": 20.0, "cohesion": 100000.0}."""
+    truth: dict[str, float] = {}
+    for item in (text or "").split(","):
+        if not item.strip():
+            continue
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise ValueError(f"{item!r} is not NAME=VALUE")
+        try:
+            truth[name.strip()] = float(value)
+        except ValueError:
+            raise ValueError(f"{item!r}: {value!r} is not a number") from None
+    return truth
+
+
+def pilot_repeats(tests_for_tolerance: int, levels: int, floor: int, cap: int):
+    """Repeats per normal stress for a line of the tests the plan asks for near the final
+    point, at least the config's `floor` and at most `cap`; and a note when capped."""
+    wanted = max(math.ceil(tests_for_tolerance / levels), floor)
+    if wanted <= cap:
+        return wanted, None
+    return cap, (f"the pilot asks for {wanted} repeats per normal stress ({tests_for_tolerance} "
+                 f"tests); capped at --max-repeats {cap}")
+
+
+def settings_of(args, config_text: str, methods, starts) -> dict:
+    """What a stored run's row depends on besides the code: a resumed run checks it."""
+    return json.loads(json.dumps({
+        "config_sha256": hashlib.sha256(config_text.encode()).hexdigest(),
+        "quick": args.quick, "methods": methods, "starts": starts,
+        "max_simulations": args.max_simulations,
+        "pilot": args.pilot, "max_repeats": args.max_repeats, "truth": args.truth,
+        "nm_step": args.nm_step, "cma_sigma0": args.cma_sigma0,
+        "cma_popsize": args.cma_popsize, "cma_seed": args.cma_seed,
+        "gl_samples": args.gl_samples,
+    }))
+
+
+def check_settings(work: Path, settings: dict) -> None:
+    """Record the settings in a new work directory; refuse one made with other settings."""
+    path = work / "settings.json"
+    if path.exists():
+        old = json.loads(path.read_text())
+        if differing := sorted(k for k in settings.keys() | old.keys()
+                               if old.get(k) != settings.get(k)):
+            sys.exit(f"{path}: its runs were made with other settings ({', '.join(differing)}); "
+                     "use another --resume directory, or delete this one to start over")
+        return
+    write_atomic(path, lambda tmp: tmp.write_text(json.dumps(settings, indent=2) + "\n"))
+
+
+@contextlib.contextmanager
+def work_directory(args):
+    """--resume DIR as it is (kept, continued), else benchlib's fresh directory."""
+    if args.resume is None:
+        with benchlib.workdir(args, NAME) as work:
+            yield work
+        return
+    work = args.resume.resolve()
+    work.mkdir(parents=True, exist_ok=True)
+    yield work
+
+
+def comparison_pilot(config, work: Path, args):
+    """yadecal's pilot at the config's start, in its own store: the config every method then
+    uses (its repeats per normal stress), the plan's lines and a note when capped."""
+    out = work / "pilot"
+    out.mkdir(parents=True, exist_ok=True)
+    plan = run_pilot(config, out, LocalExecutor(args.jobs), args.jobs,
+                     lambda message: log(f"[pilot] {message}"))
+    lines = plan.describe(problem_of(config))
+    for line in lines:
+        log(f"[pilot] {line}")
+    repeats, note = pilot_repeats(plan.tests_for_tolerance, len(config.shear.normal_stresses),
+                                  config.shear.repeats, args.max_repeats)
+    pilot = {"plan": lines, "pilot_tests": plan.pilot_tests,
+             "tests_for_tolerance": plan.tests_for_tolerance, "line_se": list(plan.line_se),
+             "repeats": repeats}
+    return benchlib.with_shear(config, repeats=repeats), pilot, note
+
+
 def budgets_of(args, problem, methods: list[str]) -> dict[str, int]:
-    """Shear tests each method may spend (--quick: 12 for yadecal, one line for the others)."""
-    full_budget = args.max_simulations or (12 if args.quick else problem.max_simulations)
+    """Shear tests each method may spend (--quick: 3 lines for yadecal, its start batch; one
+    line for the others)."""
+    full_budget = args.max_simulations or (
+        3 * problem.tests_per_line if args.quick else problem.max_simulations)
     if args.quick:  # one failure line: proves the black-box loop
         black_box_budget = args.max_simulations or problem.tests_per_line
     else:
@@ -340,20 +461,28 @@ def main() -> None:
     n_starts = args.starts or (1 if args.quick else 3)
     config = load_config(args.config)
     problem = problem_of(config)
+    if unknown := sorted(set(args.truth) - {p.name for p in problem.parameters}):
+        sys.exit(f"--truth names {unknown}, which {args.config} does not calibrate")
     info = benchlib.machine(config.yade.executable)
-    report = benchlib.Report(NAME, "Calibration cost: yadecal against black-box optimisers",
+    report = benchlib.Report(args.name, "Calibration cost: yadecal against black-box optimisers",
                              args, info)
     if not args.quick and n_starts < 3:
         report.note(f"only {n_starts} start point(s); the benchmark asks for at least 3")
-    budgets = budgets_of(args, problem, methods)
     starts = start_points(problem, n_starts)
-    t = problem.target
-    log(f"target phi {t.phi_deg} +/- {t.phi_tol_deg} deg, c {t.c_pa} +/- {t.c_tol_pa} Pa; "
-        f"{problem.tests_per_line} tests per failure line; budgets {budgets}")
-
     runs: list[dict] = []
     skipped: dict[str, str] = {}
-    with benchlib.workdir(args, NAME) as work:
+    pilot = None
+    with work_directory(args) as work:
+        check_settings(work, settings_of(args, Path(args.config).read_text(), methods, starts))
+        if args.pilot:
+            config, pilot, note = comparison_pilot(config, work, args)
+            problem = problem_of(config)
+            if note:
+                report.note(note)
+        budgets = budgets_of(args, problem, methods)  # in lines of the pilot's repeats
+        t = problem.target
+        log(f"target phi {t.phi_deg} +/- {t.phi_tol_deg} deg, c {t.c_pa} +/- {t.c_tol_pa} Pa; "
+            f"{problem.tests_per_line} tests per failure line; budgets {budgets}")
         for method in methods:
             if method == "grainlearning" and (reason := grainlearning_available()):
                 skipped[method] = reason
@@ -362,16 +491,24 @@ def main() -> None:
             for index, start in enumerate(starts):
                 runs.append(run_one(method, index, start, budgets[method], config, problem,
                                     work, args))
-    _publish(report, runs, methods, skipped, starts, budgets, problem, args)
+                _publish(report, runs, methods, skipped, starts, budgets, problem, pilot, args)
+    _publish(report, runs, methods, skipped, starts, budgets, problem, pilot, args)
 
 
 def run_one(method, index, start, budget, config, problem, work: Path, args) -> dict:
-    """One method from one start point, in a fresh run store of its own."""
+    """One method from one start point, in a run store of its own; its row is kept in
+    run.json, and a run without one (new, or cut short) runs from the start again."""
     directory = work / method / f"start{index}"
-    directory.mkdir(parents=True)
+    tag = f"[{method} start {index}]"
+    record = directory / "run.json"
+    if record.exists():
+        log(f"{tag} finished earlier: read back from {record}")
+        return json.loads(record.read_text())
+    directory.mkdir(parents=True, exist_ok=True)
+    # A journal's replayed lines would bypass the counter; the run store gives them back.
+    (directory / "journal.jsonl").unlink(missing_ok=True)
     store = RunStore.of_output(directory)
     counter = Counter(YadeEvaluator(config, store, LocalExecutor(args.jobs)), store, problem)
-    tag = f"[{method} start {index}]"
     log(f"{tag} from {start}, budget {budget} tests")
     with Timer() as timer:
         if method == "yadecal":
@@ -382,13 +519,17 @@ def run_one(method, index, start, budget, config, problem, work: Path, args) -> 
             ok, reason, extra = run_cma(problem, counter, start, budget, args)
         else:
             ok, reason, extra = run_grainlearning(problem, counter, budget, index + 1, args)
-    run = _run_row(method, index, start, ok, reason, extra, counter, timer.seconds, budget)
+    run = _run_row(method, index, start, ok, reason, extra, counter, timer.seconds, budget,
+                   args.truth)
+    write_atomic(record, lambda tmp: tmp.write_text(benchlib.to_json(run)))
     log(f"{tag} {'SUCCESS' if ok else 'failure'} after {run['tests']} tests, "
         f"{run['wall_s']:.0f} s: {reason}")
     return run
 
 
-def _publish(report, runs, methods, skipped, starts, budgets, problem, args) -> None:
+def _publish(report, runs, methods, skipped, starts, budgets, problem, pilot, args) -> None:
+    """The report as it stands: called after every run, so a cut-short benchmark keeps it."""
+    report.sections.clear()
     t = problem.target
     summary = _summary(runs, methods, skipped)
     report.add("Per method", benchlib.table(summary, [
@@ -398,8 +539,8 @@ def _publish(report, runs, methods, skipped, starts, budgets, problem, args) -> 
     ]))
     report.add("Per start point", benchlib.table(runs, [
         "method", "start", "start_point", "success", "tests", "tests_to_first_in_tolerance",
-        "evaluations", "yade_processes", "wall_s", "best_score", "best_phi_deg", "best_c_pa",
-        "stop",
+        "evaluations", "yade_processes", "tests_reused", "wall_s", "best_score", "best_phi_deg",
+        "best_c_pa", "final_point", "truth_error", "truth_in_interval", "stop",
     ]))
     report.add("Start points", benchlib.table(
         [{"start": i, **s} for i, s in enumerate(starts)]))
@@ -408,6 +549,8 @@ def _publish(report, runs, methods, skipped, starts, budgets, problem, args) -> 
         "target": {"phi_deg": t.phi_deg, "c_pa": t.c_pa, "phi_tol_deg": t.phi_tol_deg,
                    "c_tol_pa": t.c_tol_pa},
         "tests_per_line": problem.tests_per_line,
+        "pilot": pilot,
+        "truth": args.truth,
         "budgets": budgets,
         "starts": starts,
         "settings": {"nm_step": args.nm_step, "cma_sigma0": args.cma_sigma0,
@@ -419,8 +562,10 @@ def _publish(report, runs, methods, skipped, starts, budgets, problem, args) -> 
     })
 
 
-def _run_row(method, index, start, ok, reason, extra, counter: Counter, wall, budget) -> dict:
+def _run_row(method, index, start, ok, reason, extra, counter: Counter, wall, budget,
+             truth: dict[str, float]) -> dict:
     best, first = counter.best(), counter.first_success()
+    final = extra.get("final_parameters") or (best["point"] if best else None)
     return {
         "method": method,
         "start": index,
@@ -431,6 +576,7 @@ def _run_row(method, index, start, ok, reason, extra, counter: Counter, wall, bu
         "budget": budget,
         "tests": counter.tests,
         "tests_run": counter.tests_run,
+        "tests_reused": counter.tests - counter.tests_run,
         "sample_preparations": counter.samples,
         "yade_processes": counter.tests_run + counter.samples,
         "evaluations": counter.evaluations,
@@ -440,9 +586,27 @@ def _run_row(method, index, start, ok, reason, extra, counter: Counter, wall, bu
         "best_phi_deg": best["phi_deg"] if best else None,
         "best_c_pa": best["c_pa"] if best else None,
         "best_point": best["point"] if best else None,
+        "final_point": _point_text(final),
+        **truth_columns(final, extra.get("intervals"), truth),
         **extra,
         "trace": counter.trace,
     }
+
+
+def _point_text(point: dict | None) -> str | None:
+    return ", ".join(f"{k}={benchlib.fmt(v)}" for k, v in point.items()) if point else None
+
+
+def truth_columns(final: dict | None, intervals: dict | None, truth: dict[str, float]) -> dict:
+    """The final point's distance from the truth, and whether the intervals (yadecal's) hold it."""
+    if not truth or not final:
+        return {"truth_error": None, "truth_in_interval": None}
+    error = ", ".join(f"{n}{final[n] - v:+.3g}" for n, v in truth.items())
+    held = None
+    if intervals:
+        held = ", ".join(f"{n} {'yes' if intervals[n][0] <= v <= intervals[n][1] else 'no'}"
+                         for n, v in truth.items())
+    return {"truth_error": error, "truth_in_interval": held}
 
 
 def _summary(runs: list[dict], methods: list[str], skipped: dict[str, str]) -> list[dict]:

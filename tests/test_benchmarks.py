@@ -186,6 +186,73 @@ def test_calibrators_helpers(tmp_path, tiny):
     assert summary[1]["runs"] == 0
 
 
+def test_calibrators_truth_and_pilot_helpers():
+    from benchmarks import calibrators
+
+    assert calibrators.parse_truth("friction_deg=20, cohesion=1e5") == {
+        "friction_deg": 20.0, "cohesion": 1e5}
+    assert calibrators.parse_truth(None) == {}
+    for bad in ("friction_deg", "friction_deg=x", "=3"):
+        with pytest.raises(ValueError):
+            calibrators.parse_truth(bad)
+    # 13 tests over 4 normal stresses: 4 repeats; never below the config's, capped with a note
+    assert calibrators.pilot_repeats(13, 4, 2, 8) == (4, None)
+    assert calibrators.pilot_repeats(3, 4, 2, 8) == (2, None)
+    repeats, note = calibrators.pilot_repeats(66, 4, 2, 8)
+    assert repeats == 8 and "17 repeats" in note
+    truth = {"friction_deg": 20.0, "cohesion": 1e5}
+    final = {"friction_deg": 24.4, "cohesion": 9.85e4}
+    columns = calibrators.truth_columns(
+        final, {"friction_deg": [22.6, 25.1], "cohesion": [9.5e4, 1.02e5]}, truth)
+    assert columns == {"truth_error": "friction_deg+4.4, cohesion-1.5e+03",
+                       "truth_in_interval": "friction_deg no, cohesion yes"}
+    assert calibrators.truth_columns(final, None, truth)["truth_in_interval"] is None
+    assert calibrators.truth_columns(None, None, truth)["truth_error"] is None
+
+
+def test_calibrators_resume_reads_finished_runs_and_refuses_other_settings(tmp_path):
+    from benchmarks import calibrators
+
+    args = argparse.Namespace(quick=False, pilot=True, max_repeats=8, truth={}, nm_step=0.15,
+                              cma_sigma0=0.2, cma_popsize=None, cma_seed=1, gl_samples=7,
+                              jobs=2, max_simulations=None)
+    settings = calibrators.settings_of(args, "config", ["cma"], [{"a": 1.0}])
+    calibrators.check_settings(tmp_path, settings)
+    calibrators.check_settings(tmp_path, settings)  # the same settings: continue
+    args.cma_seed = 2
+    other = calibrators.settings_of(args, "config", ["cma"], [{"a": 1.0}])
+    with pytest.raises(SystemExit, match="cma_seed"):
+        calibrators.check_settings(tmp_path, other)
+    finished = tmp_path / "cma" / "start0"
+    finished.mkdir(parents=True)
+    (finished / "run.json").write_text(json.dumps({"method": "cma", "tests": 8}))
+    # A finished run is read back: no evaluator, config or problem is touched.
+    assert calibrators.run_one("cma", 0, {}, 60, None, None, tmp_path, args) == {
+        "method": "cma", "tests": 8}
+
+
+@pytest.mark.parametrize("path", sorted((benchlib.ROOT / "benchmarks" / "configs").glob("*.toml")),
+                         ids=lambda p: p.name)
+def test_benchmark_configs_are_valid(path):
+    """Every shipped benchmark config loads (load_config raises on any bad key), and one
+    with a [calibration] section makes a calibration problem."""
+    from yadecal.calibration.run import problem_of
+
+    config = load_config(path)
+    if config.calibration is not None:
+        assert problem_of(config).tests_per_line == len(config.shear.normal_stresses) * (
+            config.shear.repeats)
+
+
+def test_comparison_scene_has_the_proportions_issue_14_asks_for():
+    """About 600 spheres, the box at least 8 largest diameters wide and long."""
+    for name in ("comparison_600.toml", "comparison_600_target.toml"):
+        config = load_config(benchlib.ROOT / "benchmarks" / "configs" / name)
+        diameter = 2 * config.particles.radius * (1 + config.particles.radius_rel_fuzz)
+        assert 500 <= config.particles.count <= 700
+        assert min(config.box.length, config.box.width) / diameter >= 8
+
+
 def test_failure_line_compares_fits():
     from benchmarks import failure_line
 
