@@ -76,3 +76,5 @@ def test_calibration_reaches_a_simulated_target(tmp_path):
         assert (out / name).stat().st_size > 100
     assert "CONVERGED" in done.stdout
     assert "nan" not in done.stdout and "95% interval" in done.stdout
+    # a target without standard errors: the summary says what its intervals leave out
+    assert "the target has no standard errors" in done.stdout

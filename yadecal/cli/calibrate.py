@@ -78,10 +78,20 @@ def calibrate(config: Path, out: Path, jobs, plan: bool):
             journal = out / "journal.jsonl"
             raise InputError(f"{err}; use another --out or delete {journal}") from None
         _summary(outcome, out)
+        if not problem_of(loaded).uncertainty.any():
+            click.echo(TARGET_WITHOUT_ERRORS)
         if failures:
             kinds = ", ".join(f"{n} {kind}" for kind, n in failures.most_common())
             click.echo(f"failed shear tests (left out of their lines): {kinds}; see {out}/runs")
     sys.exit(outcome.exit_code)
+
+
+TARGET_WITHOUT_ERRORS = (
+    "note: the target has no standard errors, so the intervals hold the calibration's own "
+    "noise only; a target line measured from a few tests has noise of its own that moves the "
+    "point matching it: give target.phi_se_deg and target.c_se_pa (yadecal shear prints "
+    "them for a line, a lab has them from its repeats) and the intervals include it"
+)
 
 
 def _log(message: str) -> None:
