@@ -4,7 +4,10 @@ No YADE: tests/shear_doubles.py has the measured noise (SE of phi 1.75 deg per 8
 friction's effect saturating above 26 deg and cohesion moving c and a little phi.  From starts
 8 deg and a factor 3 in cohesion away, over many noise seeds, it counts: how runs end, whether
 the calibrated point's noise-free line is within tolerance, the shear tests used, and how often
-the reported 95% intervals of friction and cohesion contain the true values (coverage).
+the reported 95% intervals of friction and cohesion contain the true values (coverage). With
+--target-tests N the target is itself measured (N tests at the truth, noise seeds of its
+own) and carries its standard errors, as a lab's does: the intervals must then cover the
+truth through both noises, and "true line in tolerance" compares with the truth's line.
 
     python3 -m benchmarks.calibration_noise [--seeds 20] [--method joint]
 """
@@ -21,6 +24,7 @@ from pathlib import Path
 
 from tests.shear_doubles import (
     STARTS,
+    STRESSES,
     TRUTH,
     NoisyShearDouble,
     noisy_problem,
@@ -36,15 +40,30 @@ RESULTS = Path(__file__).resolve().parent / "results"
 RESIDUAL_TOLERANCES = (1.0, 1000.0)  # deg, Pa: the residual c (240 Pa at the truth) is noise
 
 
-def one_run(start: dict, seed: int, method: str, budget: int, residual: bool) -> dict:
+TARGET_SEED = 10_000  # a measured target's noise seeds: apart from every calibration's
+
+
+def measured_target(problem, seed: int, tests: int):
+    """The target as a lab has it: a line of `tests` tests at TRUTH with noise of its own
+    (not the calibration's), carrying its standard errors."""
+    line = NoisyShearDouble(seed=TARGET_SEED + seed, repeats=tests // len(STRESSES)).line(TRUTH)
+    return dataclasses.replace(problem.target, phi_deg=line.phi_deg, c_pa=line.c_pa,
+                               phi_se_deg=line.phi_se_deg, c_se_pa=line.c_se_pa)
+
+
+def one_run(start: dict, seed: int, method: str, budget: int, residual: bool,
+            target_tests: int = 0) -> dict:
     problem = noisy_problem(start, method=method, max_simulations=budget)
+    if target_tests:
+        problem = dataclasses.replace(problem, target=measured_target(problem, seed, target_tests))
     if residual:
         line = Target(*residual_response(TRUTH), *RESIDUAL_TOLERANCES)
         problem = dataclasses.replace(
             problem, target=dataclasses.replace(problem.target, residual=line))
     outcome = calibrate(problem, NoisyShearDouble(seed=seed))
     phi, c = response(outcome.parameters)
-    target = problem.target
+    target = dataclasses.replace(problem.target, phi_deg=response(TRUTH)[0],
+                                 c_pa=response(TRUTH)[1])  # the material's line
     reports = {r.name: r for r in outcome.identification.parameters}
     return {
         "status": outcome.status.name,
@@ -59,7 +78,14 @@ def one_run(start: dict, seed: int, method: str, budget: int, residual: bool) ->
                                      - TRUTH["friction_deg"]) <= 3.0,
         "parameters": outcome.parameters,
         "intervals": {name: [reports[name].low, reports[name].high] for name in TRUTH},
+        # the estimate's error in the interval's own standard errors: sd 1 if it is honest
+        "z": {name: _z(reports[name], TRUTH[name]) for name in TRUTH},
     }
+
+
+def _z(report, truth: float) -> float:
+    half = (report.high - report.low) / 2
+    return (report.estimate - truth) / (half / 1.96) if half > 0 else float("nan")
 
 
 def main() -> None:
@@ -69,10 +95,15 @@ def main() -> None:
     parser.add_argument("--budget", type=int, default=600)
     parser.add_argument("--residual", action="store_true",
                         help="match the residual line too (target.residual_*)")
+    parser.add_argument("--target-tests", type=int, default=0, metavar="N",
+                        help="the peak target measured from N tests at the truth, with its "
+                             "standard errors [default: the noise-free line]")
     args = parser.parse_args()
+    if args.target_tests and args.target_tests < 2 * len(STRESSES):
+        parser.error(f"--target-tests: a line needs at least {2 * len(STRESSES)} tests")
     runs = [
         {"start": s, "seed": seed,
-         **one_run(start, seed, args.method, args.budget, args.residual)}
+         **one_run(start, seed, args.method, args.budget, args.residual, args.target_tests)}
         for s, start in enumerate(STARTS)
         for seed in range(args.seeds)
     ]
@@ -80,7 +111,9 @@ def main() -> None:
     lines = [
         f"# calibrator on the noisy double ({args.method}, {args.seeds} seeds x "
         f"{len(STARTS)} starts, budget {args.budget}"
-        + (", peak and residual lines" if args.residual else "") + ")",
+        + (", peak and residual lines" if args.residual else "")
+        + (f", target measured from {args.target_tests} tests" if args.target_tests else "")
+        + ")",
         "",
         "| start | CONVERGED | true line in tolerance | median tests (max) | friction CI "
         "covers | cohesion CI covers | friction identified | friction within 3 deg |",
@@ -111,10 +144,18 @@ def main() -> None:
             f"{statistics.median(abs(r['true_phi_error_deg']) for r in converged):.2f} deg, "
             f"max {max(abs(r['true_phi_error_deg']) for r in converged):.2f} deg"
         )
+    for name in TRUTH:
+        z = [r["z"][name] for r in converged if r["z"][name] == r["z"][name]]
+        if len(z) > 1:
+            lines.append(
+                f"{name}: (estimate - truth) / interval's standard error over {len(z)} converged "
+                f"runs: mean {statistics.mean(z):+.2f}, sd {statistics.stdev(z):.2f} (1 for "
+                "honest intervals; interval clipped at a bound counts its half-width)")
     text = "\n".join(lines)
     print(text)
     RESULTS.mkdir(exist_ok=True)
-    stem = f"calibration_noise_{args.method}" + ("_residual" if args.residual else "")
+    stem = (f"calibration_noise_{args.method}" + ("_residual" if args.residual else "")
+            + (f"_target{args.target_tests}" if args.target_tests else ""))
     (RESULTS / f"{stem}.md").write_text(text + "\n")
     (RESULTS / f"{stem}.json").write_text(
         json.dumps(json_safe({"command": " ".join(sys.argv), "runs": runs}), indent=1) + "\n"
