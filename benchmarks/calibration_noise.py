@@ -22,6 +22,8 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
+
 from tests.shear_doubles import (
     STARTS,
     STRESSES,
@@ -52,8 +54,12 @@ def measured_target(problem, seed: int, tests: int):
 
 
 def one_run(start: dict, seed: int, method: str, budget: int, residual: bool,
-            target_tests: int = 0) -> dict:
+            target_tests: int = 0, cohesion_scale: str = "") -> dict:
     problem = noisy_problem(start, method=method, max_simulations=budget)
+    if cohesion_scale:
+        problem = dataclasses.replace(problem, parameters=tuple(
+            dataclasses.replace(p, scale=cohesion_scale) if p.name == "cohesion" else p
+            for p in problem.parameters))
     if target_tests:
         problem = dataclasses.replace(problem, target=measured_target(problem, seed, target_tests))
     if residual:
@@ -80,7 +86,22 @@ def one_run(start: dict, seed: int, method: str, budget: int, residual: bool,
         "intervals": {name: [reports[name].low, reports[name].high] for name in TRUTH},
         # the estimate's error in the interval's own standard errors: sd 1 if it is honest
         "z": {name: _z(reports[name], TRUTH[name]) for name in TRUTH},
+        "jacobian_ratio": _jacobian_ratio(outcome),
     }
+
+
+def _jacobian_ratio(outcome) -> list[list[float]]:
+    """The calibrated point's Jacobian d(phi, c)/d(parameter), estimated over true (the
+    double's, by a forward difference of 1% of the value)."""
+    point = outcome.parameters
+    base = response(point)
+    ratios = [[0.0] * len(outcome.jacobian_columns) for _ in base]
+    for column, name in enumerate(outcome.jacobian_columns):
+        step = 0.01 * point[name]
+        moved = response({**point, name: point[name] + step})
+        for row in range(len(base)):
+            ratios[row][column] = outcome.jacobian[row][column] / ((moved[row] - base[row]) / step)
+    return ratios
 
 
 def _z(report, truth: float) -> float:
@@ -98,12 +119,15 @@ def main() -> None:
     parser.add_argument("--target-tests", type=int, default=0, metavar="N",
                         help="the peak target measured from N tests at the truth, with its "
                              "standard errors [default: the noise-free line]")
+    parser.add_argument("--cohesion-scale", choices=("log", "linear"), default="",
+                        help="override cohesion's scale [default: yadecal's, log here]")
     args = parser.parse_args()
     if args.target_tests and args.target_tests < 2 * len(STRESSES):
         parser.error(f"--target-tests: a line needs at least {2 * len(STRESSES)} tests")
     runs = [
         {"start": s, "seed": seed,
-         **one_run(start, seed, args.method, args.budget, args.residual, args.target_tests)}
+         **one_run(start, seed, args.method, args.budget, args.residual, args.target_tests,
+                   args.cohesion_scale)}
         for s, start in enumerate(STARTS)
         for seed in range(args.seeds)
     ]
@@ -113,6 +137,7 @@ def main() -> None:
         f"{len(STARTS)} starts, budget {args.budget}"
         + (", peak and residual lines" if args.residual else "")
         + (f", target measured from {args.target_tests} tests" if args.target_tests else "")
+        + (f", cohesion on a {args.cohesion_scale} scale" if args.cohesion_scale else "")
         + ")",
         "",
         "| start | CONVERGED | true line in tolerance | median tests (max) | friction CI "
@@ -151,11 +176,17 @@ def main() -> None:
                 f"{name}: (estimate - truth) / interval's standard error over {len(z)} converged "
                 f"runs: mean {statistics.mean(z):+.2f}, sd {statistics.stdev(z):.2f} (1 for "
                 "honest intervals; interval clipped at a bound counts its half-width)")
+    if converged:
+        ratio = np.median([r["jacobian_ratio"] for r in converged], axis=0)
+        lines.append("median Jacobian estimated / true at the calibrated point (rows phi, c; "
+                     "columns " + ", ".join(TRUTH) + "): "
+                     + "; ".join(", ".join(f"{v:.2f}" for v in row) for row in ratio))
     text = "\n".join(lines)
     print(text)
     RESULTS.mkdir(exist_ok=True)
     stem = (f"calibration_noise_{args.method}" + ("_residual" if args.residual else "")
-            + (f"_target{args.target_tests}" if args.target_tests else ""))
+            + (f"_target{args.target_tests}" if args.target_tests else "")
+            + (f"_{args.cohesion_scale}_cohesion" if args.cohesion_scale else ""))
     (RESULTS / f"{stem}.md").write_text(text + "\n")
     (RESULTS / f"{stem}.json").write_text(
         json.dumps(json_safe({"command": " ".join(sys.argv), "runs": runs}), indent=1) + "\n"
