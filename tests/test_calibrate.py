@@ -585,6 +585,17 @@ def test_the_same_config_resumes_from_the_journal_without_evaluating(tmp_path, c
     assert (out / "journal.jsonl").read_text() == journal
 
 
+def test_the_summary_says_when_the_intervals_leave_the_target_s_noise_out(tmp_path,
+                                                                          cli_doubles):
+    exact = run_calibrate(tmp_path, tmp_path / "exact")
+    assert exact.exit_code == 0, exact.output
+    assert calibrate_command.TARGET_WITHOUT_ERRORS in exact.output
+    measured = run_calibrate(tmp_path, tmp_path / "measured",
+                             **{"target.phi_se_deg": 0.9, "target.c_se_pa": 300.0})
+    assert measured.exit_code == 0, measured.output
+    assert calibrate_command.TARGET_WITHOUT_ERRORS not in measured.output
+
+
 def test_how_tests_run_is_not_part_of_the_fingerprint(tmp_path, cli_doubles):
     out = tmp_path / "Q"
     assert run_calibrate(tmp_path, out).exit_code == 0

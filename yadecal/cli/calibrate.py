@@ -78,7 +78,7 @@ def calibrate(config: Path, out: Path, jobs, plan: bool):
             journal = out / "journal.jsonl"
             raise InputError(f"{err}; use another --out or delete {journal}") from None
         _summary(outcome, out)
-        if not problem_of(loaded).uncertainty.any():
+        if not problem_of(loaded).target.uncertainty.any():
             click.echo(TARGET_WITHOUT_ERRORS)
         if failures:
             kinds = ", ".join(f"{n} {kind}" for kind, n in failures.most_common())
