@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import statistics
 import sys
 from collections import Counter
@@ -100,7 +101,8 @@ def _jacobian_ratio(outcome) -> list[list[float]]:
         step = 0.01 * point[name]
         moved = response({**point, name: point[name] + step})
         for row in range(len(base)):
-            ratios[row][column] = outcome.jacobian[row][column] / ((moved[row] - base[row]) / step)
+            true = (moved[row] - base[row]) / step
+            ratios[row][column] = outcome.jacobian[row][column] / true if true else math.nan
     return ratios
 
 
