@@ -30,6 +30,7 @@ from tests.shear_doubles import (
     STRESSES,
     TRUTH,
     NoisyShearDouble,
+    linear_response,
     noisy_problem,
     residual_response,
     response,
@@ -46,31 +47,33 @@ RESIDUAL_TOLERANCES = (1.0, 1000.0)  # deg, Pa: the residual c (240 Pa at the tr
 TARGET_SEED = 10_000  # a measured target's noise seeds: apart from every calibration's
 
 
-def measured_target(problem, seed: int, tests: int):
+def measured_target(problem, seed: int, tests: int, peak=response):
     """The target as a lab has it: a line of `tests` tests at TRUTH with noise of its own
     (not the calibration's), carrying its standard errors."""
-    line = NoisyShearDouble(seed=TARGET_SEED + seed, repeats=tests // len(STRESSES)).line(TRUTH)
+    line = NoisyShearDouble(seed=TARGET_SEED + seed, repeats=tests // len(STRESSES),
+                            peak=peak).line(TRUTH)
     return dataclasses.replace(problem.target, phi_deg=line.phi_deg, c_pa=line.c_pa,
                                phi_se_deg=line.phi_se_deg, c_se_pa=line.c_se_pa)
 
 
 def one_run(start: dict, seed: int, method: str, budget: int, residual: bool,
-            target_tests: int = 0, cohesion_scale: str = "") -> dict:
-    problem = noisy_problem(start, method=method, max_simulations=budget)
+            target_tests: int = 0, cohesion_scale: str = "", peak=response) -> dict:
+    problem = noisy_problem(start, method=method, max_simulations=budget, peak=peak)
     if cohesion_scale:
         problem = dataclasses.replace(problem, parameters=tuple(
             dataclasses.replace(p, scale=cohesion_scale) if p.name == "cohesion" else p
             for p in problem.parameters))
     if target_tests:
-        problem = dataclasses.replace(problem, target=measured_target(problem, seed, target_tests))
+        problem = dataclasses.replace(problem, target=measured_target(problem, seed, target_tests,
+                                                                      peak))
     if residual:
         line = Target(*residual_response(TRUTH), *RESIDUAL_TOLERANCES)
         problem = dataclasses.replace(
             problem, target=dataclasses.replace(problem.target, residual=line))
-    outcome = calibrate(problem, NoisyShearDouble(seed=seed))
-    phi, c = response(outcome.parameters)
-    target = dataclasses.replace(problem.target, phi_deg=response(TRUTH)[0],
-                                 c_pa=response(TRUTH)[1])  # the material's line
+    outcome = calibrate(problem, NoisyShearDouble(seed=seed, peak=peak))
+    phi, c = peak(outcome.parameters)
+    target = dataclasses.replace(problem.target, phi_deg=peak(TRUTH)[0],
+                                 c_pa=peak(TRUTH)[1])  # the material's line
     reports = {r.name: r for r in outcome.identification.parameters}
     return {
         "status": outcome.status.name,
@@ -87,19 +90,19 @@ def one_run(start: dict, seed: int, method: str, budget: int, residual: bool,
         "intervals": {name: [reports[name].low, reports[name].high] for name in TRUTH},
         # the estimate's error in the interval's own standard errors: sd 1 if it is honest
         "z": {name: _z(reports[name], TRUTH[name]) for name in TRUTH},
-        "jacobian_ratio": _jacobian_ratio(outcome),
+        "jacobian_ratio": _jacobian_ratio(outcome, peak),
     }
 
 
-def _jacobian_ratio(outcome) -> list[list[float]]:
+def _jacobian_ratio(outcome, peak) -> list[list[float]]:
     """The calibrated point's Jacobian d(phi, c)/d(parameter), estimated over true (the
     double's, by a forward difference of 1% of the value)."""
     point = outcome.parameters
-    base = response(point)
+    base = peak(point)
     ratios = [[0.0] * len(outcome.jacobian_columns) for _ in base]
     for column, name in enumerate(outcome.jacobian_columns):
         step = 0.01 * point[name]
-        moved = response({**point, name: point[name] + step})
+        moved = peak({**point, name: point[name] + step})
         for row in range(len(base)):
             true = (moved[row] - base[row]) / step
             ratios[row][column] = outcome.jacobian[row][column] / true if true else math.nan
@@ -123,13 +126,15 @@ def main() -> None:
                              "standard errors [default: the noise-free line]")
     parser.add_argument("--cohesion-scale", choices=("log", "linear"), default="",
                         help="override cohesion's scale [default: yadecal's, log here]")
+    parser.add_argument("--linear-double", action="store_true",
+                        help="a peak line linear in both parameters (no model error)")
     args = parser.parse_args()
     if args.target_tests and args.target_tests < 2 * len(STRESSES):
         parser.error(f"--target-tests: a line needs at least {2 * len(STRESSES)} tests")
     runs = [
         {"start": s, "seed": seed,
          **one_run(start, seed, args.method, args.budget, args.residual, args.target_tests,
-                   args.cohesion_scale)}
+                   args.cohesion_scale, linear_response if args.linear_double else response)}
         for s, start in enumerate(STARTS)
         for seed in range(args.seeds)
     ]
@@ -140,6 +145,7 @@ def main() -> None:
         + (", peak and residual lines" if args.residual else "")
         + (f", target measured from {args.target_tests} tests" if args.target_tests else "")
         + (f", cohesion on a {args.cohesion_scale} scale" if args.cohesion_scale else "")
+        + (", linear double" if args.linear_double else "")
         + ")",
         "",
         "| start | CONVERGED | true line in tolerance | median tests (max) | friction CI "
@@ -188,7 +194,8 @@ def main() -> None:
     RESULTS.mkdir(exist_ok=True)
     stem = (f"calibration_noise_{args.method}" + ("_residual" if args.residual else "")
             + (f"_target{args.target_tests}" if args.target_tests else "")
-            + (f"_{args.cohesion_scale}_cohesion" if args.cohesion_scale else ""))
+            + (f"_{args.cohesion_scale}_cohesion" if args.cohesion_scale else "")
+            + ("_linear_double" if args.linear_double else ""))
     (RESULTS / f"{stem}.md").write_text(text + "\n")
     (RESULTS / f"{stem}.json").write_text(
         json.dumps(json_safe({"command": " ".join(sys.argv), "runs": runs}), indent=1) + "\n"

@@ -39,6 +39,13 @@ def residual_response(point: dict[str, float]) -> tuple[float, float]:
     return 33.0 + 0.45 * d - 0.006 * d**2, 0.004 * point.get("cohesion", 0.0)
 
 
+def linear_response(point: dict[str, float]) -> tuple[float, float]:
+    """(phi_deg, c_pa) linear in both parameters, cohesion leaving phi alone: a double on
+    which a local linear model is exactly right (to tell model error from the method's)."""
+    d = point["friction_deg"] - 26.0
+    return 35.9 + 0.4 * d, 0.05 * point.get("cohesion", 0.0) + 15.0 * d
+
+
 def response(point: dict[str, float]) -> tuple[float, float]:
     """(phi_deg, c_pa) without noise: 0.55 deg/deg at 16 deg, 0.25 at 36 deg."""
     d = point["friction_deg"] - 26.0
@@ -70,13 +77,14 @@ def _rng(*numbers: float) -> np.random.Generator:
 class NoisyShearDouble:
     """evaluate(points[, replicates]) with `repeats` tests per stress; counts what it runs."""
 
-    def __init__(self, seed: int = 0, repeats: int = 2, noise_rel: float = NOISE_REL):
-        self.seed, self.repeats, self.noise_rel = seed, repeats, noise_rel
+    def __init__(self, seed: int = 0, repeats: int = 2, noise_rel: float = NOISE_REL,
+                 peak=response):
+        self.seed, self.repeats, self.noise_rel, self.peak = seed, repeats, noise_rel, peak
         self.n_tests = 0
         self.points: list[dict] = []
 
     def line(self, point: dict[str, float], replicate: int = 0) -> Line:
-        phi, c = response(point)
+        phi, c = self.peak(point)
         phi_r, c_r = residual_response(point)
         tests = []
         for sigma in STRESSES:
@@ -105,10 +113,10 @@ class NoisyShearDouble:
 
 def noisy_problem(
     start: dict[str, float], method: str = "joint", max_simulations: int = 600,
-    repeats: int = 2, phi_tol_deg: float = 1.0, c_tol_fraction: float = 0.15,
+    repeats: int = 2, phi_tol_deg: float = 1.0, c_tol_fraction: float = 0.15, peak=response,
 ) -> Problem:
     """Friction and (log-scaled) cohesion toward the noise-free line of TRUTH."""
-    phi, c = response(TRUTH)
+    phi, c = peak(TRUTH)
     parameters = tuple(
         Parameter(name, start[name], *BOUNDS[name], default_scale(name, *BOUNDS[name]))
         for name in TRUTH

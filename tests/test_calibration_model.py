@@ -191,22 +191,15 @@ def weak_friction_problem(max_simulations=2000):
     )
 
 
-class WeakFriction(NoisyShearDouble):
-    def line(self, point, replicate=0):
-        from tests import shear_doubles
-
-        real = shear_doubles.response
-        shear_doubles.response = lambda p: (30.0 + 0.1 * (p["friction_deg"] - 20.0), 0.0)
-        try:
-            return super().line(point, replicate)
-        finally:
-            shear_doubles.response = real
+def weak_friction(point):
+    return 30.0 + 0.1 * (point["friction_deg"] - 20.0), 0.0
 
 
 def test_a_weak_effect_is_not_set_aside_on_one_noisy_pair():
     # a 6 deg perturbation moves phi by 0.6 deg, within the noise of the pair of lines
     for seed in range(3):
-        double = WeakFriction(seed=seed, noise_rel=0.02)  # SE of phi of a line about 0.6 deg
+        # SE of phi of a line about 0.6 deg
+        double = NoisyShearDouble(seed=seed, noise_rel=0.02, peak=weak_friction)
         outcome = calibrate(weak_friction_problem(), double)
         assert outcome.status is Status.CONVERGED, outcome.message
         assert outcome.no_effect == []
