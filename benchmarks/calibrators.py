@@ -35,7 +35,7 @@ Issue 14's comparison adds three things, each an option:
   DIR/METHOD/startN/run.json; an unfinished one is run again from the start, every test it had
   finished coming back from its run store (the methods are deterministic), so a run that
   outlives a session loses only its running tests. DIR/settings.json records what the rows
-  depend on; a rerun with other settings stops and names them.
+  depend on (the code's commit too); a rerun with other settings stops and names them.
 - `--truth NAME=VALUE,...`: the micro-parameters the target line was made at; each run reports
   its final point's distance from them (and yadecal whether its intervals hold them).
 
@@ -388,9 +388,11 @@ def pilot_repeats(tests_for_tolerance: int, levels: int, floor: int, cap: int):
                  f"tests); capped at --max-repeats {cap}")
 
 
-def settings_of(args, config_text: str, methods, starts) -> dict:
-    """What a stored run's row depends on besides the code: a resumed run checks it."""
+def settings_of(args, config_text: str, methods, starts, commit: str | None) -> dict:
+    """What a stored run's row depends on, the code's commit included: a resumed run checks
+    it, so a finished row is never read back into a report of other code."""
     return json.loads(json.dumps({
+        "commit": commit,
         "config_sha256": hashlib.sha256(config_text.encode()).hexdigest(),
         "quick": args.quick, "methods": methods, "starts": starts,
         "max_simulations": args.max_simulations,
@@ -473,7 +475,8 @@ def main() -> None:
     skipped: dict[str, str] = {}
     pilot = None
     with work_directory(args) as work:
-        check_settings(work, settings_of(args, Path(args.config).read_text(), methods, starts))
+        check_settings(work, settings_of(args, Path(args.config).read_text(), methods, starts,
+                                         info["git_commit"]))
         if args.pilot:
             config, pilot, note = comparison_pilot(config, work, args)
             problem = problem_of(config)

@@ -216,11 +216,14 @@ def test_calibrators_resume_reads_finished_runs_and_refuses_other_settings(tmp_p
     args = argparse.Namespace(quick=False, pilot=True, max_repeats=8, truth={}, nm_step=0.15,
                               cma_sigma0=0.2, cma_popsize=None, cma_seed=1, gl_samples=7,
                               jobs=2, max_simulations=None)
-    settings = calibrators.settings_of(args, "config", ["cma"], [{"a": 1.0}])
+    settings = calibrators.settings_of(args, "config", ["cma"], [{"a": 1.0}], "abc")
     calibrators.check_settings(tmp_path, settings)
     calibrators.check_settings(tmp_path, settings)  # the same settings: continue
+    with pytest.raises(SystemExit, match=r"\(commit\)"):  # other code: its rows are stale
+        calibrators.check_settings(
+            tmp_path, calibrators.settings_of(args, "config", ["cma"], [{"a": 1.0}], "def"))
     args.cma_seed = 2
-    other = calibrators.settings_of(args, "config", ["cma"], [{"a": 1.0}])
+    other = calibrators.settings_of(args, "config", ["cma"], [{"a": 1.0}], "abc")
     with pytest.raises(SystemExit, match="cma_seed"):
         calibrators.check_settings(tmp_path, other)
     finished = tmp_path / "cma" / "start0"
