@@ -72,8 +72,8 @@ def one_run(start: dict, seed: int, method: str, budget: int, residual: bool,
             problem, target=dataclasses.replace(problem.target, residual=line))
     outcome = calibrate(problem, NoisyShearDouble(seed=seed, peak=peak))
     phi, c = peak(outcome.parameters)
-    target = dataclasses.replace(problem.target, phi_deg=peak(TRUTH)[0],
-                                 c_pa=peak(TRUTH)[1])  # the material's line
+    true_phi, true_c = peak(TRUTH)  # the material's line
+    target = dataclasses.replace(problem.target, phi_deg=true_phi, c_pa=true_c)
     reports = {r.name: r for r in outcome.identification.parameters}
     return {
         "status": outcome.status.name,
