@@ -31,11 +31,13 @@ Issue 14's comparison adds three things, each an option:
   own) measures the noise per test, and every method then evaluates lines with the repeats
   per normal stress its plan asks for (the tests near the final point for standard errors of
   half the tolerances, at most `--max-repeats`): same seeds and repeats per line for all.
-- `--resume DIR`: run in DIR and continue there. A finished run's row is read back from
-  DIR/METHOD/startN/run.json; an unfinished one is run again from the start, every test it had
-  finished coming back from its run store (the methods are deterministic), so a run that
-  outlives a session loses only its running tests. DIR/settings.json records what the rows
-  depend on (the code's commit too); a rerun with other settings stops and names them.
+- `--resume DIR`: keep the run stores in DIR and continue there. A finished run's row is kept
+  in the results directory, `NAME_runs/METHOD/startN/run.json` (committed, so a new machine
+  carries on from it; the pilot's plan beside it in `pilot.json`), and read back; an
+  unfinished one is run again from the start, every test it had finished coming back from
+  its run store when DIR is still there (the methods are deterministic).
+  `NAME_runs/settings.json` records what the rows depend on (a hash of the code among them);
+  a rerun with other settings stops and names them.
 - `--truth NAME=VALUE,...`: the micro-parameters the target line was made at; each run reports
   its final point's distance from them (and yadecal whether its intervals hold them).
 
@@ -388,11 +390,25 @@ def pilot_repeats(tests_for_tolerance: int, levels: int, floor: int, cap: int):
                  f"tests); capped at --max-repeats {cap}")
 
 
-def settings_of(args, config_text: str, methods, starts, commit: str | None) -> dict:
-    """What a stored run's row depends on, the code's commit included: a resumed run checks
-    it, so a finished row is never read back into a report of other code."""
+def code_sha256(root: Path = benchlib.ROOT) -> str:
+    """A hash of the code a row's numbers come from (the package, the templates and this
+    benchmark): unlike the commit, it stays the same over commits of docs and results, so
+    rows kept in the repository carry over to the next session and machine."""
+    digest = hashlib.sha256()
+    files = [*sorted((root / "yadecal").rglob("*.py")), *sorted((root / "templates").rglob("*")),
+             root / "benchmarks" / "calibrators.py", root / "benchmarks" / "benchlib.py"]
+    for path in files:
+        if path.is_file():
+            digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+            digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def settings_of(args, config_text: str, methods, starts, code: str) -> dict:
+    """What a stored row depends on, the code's hash included: a resumed run checks it, so
+    a finished row is never read back into a report of other code."""
     return json.loads(json.dumps({
-        "commit": commit,
+        "code_sha256": code,
         "config_sha256": hashlib.sha256(config_text.encode()).hexdigest(),
         "quick": args.quick, "methods": methods, "starts": starts,
         "max_simulations": args.max_simulations,
@@ -418,19 +434,29 @@ def check_settings(work: Path, settings: dict) -> None:
 
 @contextlib.contextmanager
 def work_directory(args):
-    """--resume DIR as it is (kept, continued), else benchlib's fresh directory."""
+    """(run stores, finished rows): with --resume DIR, DIR as it is (kept, continued) and
+    the rows in the results directory (`NAME_runs/`, committed, so the next session's
+    machine carries on from them); else benchlib's fresh directory for both."""
     if args.resume is None:
         with benchlib.workdir(args, NAME) as work:
-            yield work
+            yield work, work
         return
     work = args.resume.resolve()
     work.mkdir(parents=True, exist_ok=True)
-    yield work
+    rows = (args.results_dir / f"{args.name}_runs").resolve()
+    rows.mkdir(parents=True, exist_ok=True)
+    yield work, rows
 
 
-def comparison_pilot(config, work: Path, args):
+def comparison_pilot(config, work: Path, rows: Path, args):
     """yadecal's pilot at the config's start, in its own store: the config every method then
-    uses (its repeats per normal stress), the plan's lines and a note when capped."""
+    uses (its repeats per normal stress), the plan's lines and a note when capped. Kept in
+    `rows/pilot.json` beside the finished rows, and read back from there on a resume."""
+    kept = rows / "pilot.json"
+    if kept.exists():
+        pilot = json.loads(kept.read_text())
+        log(f"[pilot] read back from {kept}: {pilot['repeats']} repeats per normal stress")
+        return benchlib.with_shear(config, repeats=pilot["repeats"]), pilot, pilot.get("note")
     out = work / "pilot"
     out.mkdir(parents=True, exist_ok=True)
     plan = run_pilot(config, out, LocalExecutor(args.jobs), args.jobs,
@@ -442,7 +468,9 @@ def comparison_pilot(config, work: Path, args):
                                   config.shear.repeats, args.max_repeats)
     pilot = {"plan": lines, "pilot_tests": plan.pilot_tests,
              "tests_for_tolerance": plan.tests_for_tolerance, "line_se": list(plan.line_se),
-             "repeats": repeats}
+             "repeats": repeats, "note": note}
+    rows.mkdir(parents=True, exist_ok=True)
+    write_atomic(kept, lambda tmp: tmp.write_text(benchlib.to_json(pilot)))
     return benchlib.with_shear(config, repeats=repeats), pilot, note
 
 
@@ -474,11 +502,11 @@ def main() -> None:
     runs: list[dict] = []
     skipped: dict[str, str] = {}
     pilot = None
-    with work_directory(args) as work:
-        check_settings(work, settings_of(args, Path(args.config).read_text(), methods, starts,
-                                         info["git_commit"]))
+    with work_directory(args) as (work, rows):
+        check_settings(rows, settings_of(args, Path(args.config).read_text(), methods, starts,
+                                         code_sha256()))
         if args.pilot:
-            config, pilot, note = comparison_pilot(config, work, args)
+            config, pilot, note = comparison_pilot(config, work, rows, args)
             problem = problem_of(config)
             if note:
                 report.note(note)
@@ -486,28 +514,31 @@ def main() -> None:
         t = problem.target
         log(f"target phi {t.phi_deg} +/- {t.phi_tol_deg} deg, c {t.c_pa} +/- {t.c_tol_pa} Pa; "
             f"{problem.tests_per_line} tests per failure line; budgets {budgets}")
-        for method in methods:
-            if method == "grainlearning" and (reason := grainlearning_available()):
-                skipped[method] = reason
-                report.note(f"GrainLearning {reason}")
-                continue
-            for index, start in enumerate(starts):
+        if "grainlearning" in methods and (reason := grainlearning_available()):
+            skipped["grainlearning"] = reason
+            report.note(f"GrainLearning {reason}")
+        # Start by start: a comparison cut short still has every method from its first starts.
+        for index, start in enumerate(starts):
+            for method in (m for m in methods if m not in skipped):
                 runs.append(run_one(method, index, start, budgets[method], config, problem,
-                                    work, args))
+                                    work, rows, args))
                 _publish(report, runs, methods, skipped, starts, budgets, problem, pilot, args)
     _publish(report, runs, methods, skipped, starts, budgets, problem, pilot, args)
 
 
-def run_one(method, index, start, budget, config, problem, work: Path, args) -> dict:
-    """One method from one start point, in a run store of its own; its row is kept in
-    run.json, and a run without one (new, or cut short) runs from the start again."""
+def run_one(method, index, start, budget, config, problem, work: Path, rows: Path,
+            args) -> dict:
+    """One method from one start point, in a run store of its own (under `work`); its row is
+    kept in `rows/METHOD/startN/run.json`, and a run without one (new, or cut short) runs
+    from the start again."""
     directory = work / method / f"start{index}"
     tag = f"[{method} start {index}]"
-    record = directory / "run.json"
+    record = rows / method / f"start{index}" / "run.json"
     if record.exists():
         log(f"{tag} finished earlier: read back from {record}")
         return json.loads(record.read_text())
     directory.mkdir(parents=True, exist_ok=True)
+    record.parent.mkdir(parents=True, exist_ok=True)
     # A journal's replayed lines would bypass the counter; the run store gives them back.
     (directory / "journal.jsonl").unlink(missing_ok=True)
     store = RunStore.of_output(directory)

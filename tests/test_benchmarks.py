@@ -219,19 +219,41 @@ def test_calibrators_resume_reads_finished_runs_and_refuses_other_settings(tmp_p
     settings = calibrators.settings_of(args, "config", ["cma"], [{"a": 1.0}], "abc")
     calibrators.check_settings(tmp_path, settings)
     calibrators.check_settings(tmp_path, settings)  # the same settings: continue
-    with pytest.raises(SystemExit, match=r"\(commit\)"):  # other code: its rows are stale
+    with pytest.raises(SystemExit, match=r"\(code_sha256\)"):  # other code: its rows are stale
         calibrators.check_settings(
             tmp_path, calibrators.settings_of(args, "config", ["cma"], [{"a": 1.0}], "def"))
     args.cma_seed = 2
     other = calibrators.settings_of(args, "config", ["cma"], [{"a": 1.0}], "abc")
     with pytest.raises(SystemExit, match="cma_seed"):
         calibrators.check_settings(tmp_path, other)
-    finished = tmp_path / "cma" / "start0"
+    rows = tmp_path / "rows"
+    finished = rows / "cma" / "start0"
     finished.mkdir(parents=True)
     (finished / "run.json").write_text(json.dumps({"method": "cma", "tests": 8}))
-    # A finished run is read back: no evaluator, config or problem is touched.
-    assert calibrators.run_one("cma", 0, {}, 60, None, None, tmp_path, args) == {
-        "method": "cma", "tests": 8}
+    # A finished row is read back from the rows directory, whatever the store directory
+    # holds (a new machine has none): no evaluator, config or problem is touched.
+    assert calibrators.run_one("cma", 0, {}, 60, None, None, tmp_path / "stores", rows,
+                               args) == {"method": "cma", "tests": 8}
+
+
+def test_code_hash_follows_the_code_not_the_docs(tmp_path):
+    """The rows' code hash changes with the package, the templates and the benchmark, and
+    not with anything else (a README, a result), so committed rows outlive doc commits."""
+    from benchmarks import calibrators
+
+    for name in ("yadecal/a.py", "templates/shear.py.j2", "benchmarks/calibrators.py",
+                 "benchmarks/benchlib.py", "README.md", "benchmarks/results/x.json"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text("one")
+    first = calibrators.code_sha256(tmp_path)
+    (tmp_path / "README.md").write_text("two")
+    (tmp_path / "benchmarks/results/x.json").write_text("two")
+    assert calibrators.code_sha256(tmp_path) == first
+    for name in ("yadecal/a.py", "templates/shear.py.j2", "benchmarks/calibrators.py"):
+        (tmp_path / name).write_text("changed")
+        changed = calibrators.code_sha256(tmp_path)
+        assert changed != first
+        first = changed
 
 
 @pytest.mark.parametrize("path", sorted((benchlib.ROOT / "benchmarks" / "configs").glob("*.toml")),
