@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from tests.shear_doubles import (
+    BOUNDS,
     STARTS,
     STRESSES,
     TRUTH,
@@ -96,12 +97,12 @@ def one_run(start: dict, seed: int, method: str, budget: int, residual: bool,
 
 def _jacobian_ratio(outcome, peak) -> list[list[float]]:
     """The calibrated point's Jacobian d(phi, c)/d(parameter), estimated over true (the
-    double's, by a forward difference of 1% of the value)."""
+    double's, by a forward difference of 1% of the value, or of 0.1% of the range at 0)."""
     point = outcome.parameters
     base = peak(point)
     ratios = [[0.0] * len(outcome.jacobian_columns) for _ in base]
     for column, name in enumerate(outcome.jacobian_columns):
-        step = 0.01 * point[name]
+        step = 0.01 * point[name] or 1e-3 * (BOUNDS[name][1] - BOUNDS[name][0])
         moved = peak({**point, name: point[name] + step})
         for row in range(len(base)):
             true = (moved[row] - base[row]) / step

@@ -1,6 +1,7 @@
 """The local model, the replication decision and the identification report, on cases that
 could fail: a known linear truth, a curvature that is or is not there, a blind direction."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -304,3 +305,64 @@ def test_an_interval_reaches_along_the_valley_to_the_bounds_even_for_a_small_sha
     assert low == pytest.approx(-0.25 / direction[1] * direction[0])
     assert high == pytest.approx(0.75 / direction[1] * direction[0])
     assert _blind_reach(np.array([0.5, 0.25]), np.empty((0, 2)), 0) == (0.0, 0.0)
+
+
+WEAK_SLOPE_DESIGN = [(0.5, 0.5), (0.55, 0.5), (0.45, 0.5), (0.5, 0.9), (0.5, 0.1)]
+
+
+def _weak_slope_fit(seed: int, noise_rel: float = 0.006):
+    """Friction varied little, cohesion much: friction's slope is known to a fifth to a third
+    of itself (J / SE(J) 3-7), cohesion's far better."""
+    u, sigma, tau = measured_at(WEAK_SLOPE_DESIGN * 2, 2, noise_rel, seed)
+    return fit_local_model(u, sigma, tau, np.array([0.5, 0.5]), locality=10.0)
+
+
+def _delta_and_covariance(fit):
+    from yadecal.calibration.identification import _root_covariance
+
+    tolerances = np.array([1.0, 400.0])
+    inverse = np.linalg.inv(fit.jacobian() / tolerances[:, None])
+    gradient = fit.macro_gradient(fit.center) / tolerances[:, None]
+    at_root = gradient @ fit.covariance @ gradient.T
+    return (inverse @ at_root @ inverse.T,
+            _root_covariance(fit, fit.center, (0, 1), tolerances, inverse, at_root))
+
+
+def test_an_uncertain_slope_widens_the_interval_at_least_as_fiellers_does():
+    """In one dimension the root's variance is sigma_e^2 / (J^2 - z^2 SE(J)^2) (Fieller), not
+    the delta method's sigma_e^2 / J^2; in two, the other slopes' errors add to it."""
+    from yadecal.calibration.identification import CONFIDENCE_Z
+
+    for seed in range(8):
+        fit = _weak_slope_fit(seed)
+        delta, covariance = _delta_and_covariance(fit)
+        strength = fit.jacobian()[0, 0] / fit.jacobian_se()[0, 0]
+        assert 2.5 < strength < 8  # the case the test is about
+        fieller = 1.0 / (1.0 - (CONFIDENCE_Z / strength) ** 2)
+        assert covariance[0, 0] / delta[0, 0] >= 0.98 * fieller
+        assert np.all(np.linalg.eigvalsh(covariance - delta) >= -1e-12 * np.trace(delta))
+
+
+def test_a_slope_within_the_noise_at_the_edge_gives_no_bounded_interval():
+    fit = _weak_slope_fit(1)
+    strength = fit.jacobian()[0, 0] / fit.jacobian_se()[0, 0]
+    noisy = dataclasses.replace(fit, covariance=fit.covariance * (strength / 1.5) ** 2)
+    assert _delta_and_covariance(noisy)[1] is None
+
+
+def test_intervals_cover_the_truth_when_the_slope_is_uncertain():
+    """400 noise draws of the weak-slope design (noise 0.008 sigma), the target at a point
+    off the centre: friction's 95% interval holds the truth in at least 94% (measured
+    94.75%; the delta method alone held it in 92.5%)."""
+    truth = np.array([0.53, 0.5])
+    a, slope = linear_truth(truth)
+    target = np.array([math.degrees(math.atan(slope)), a])
+    friction = parameters()[0]
+    held = 0
+    for seed in range(400):
+        fit = _weak_slope_fit(seed, noise_rel=0.008)
+        point = {p.name: p.from_unit(x) for p, x in zip(parameters(), fit.center, strict=True)}
+        report = identify(fit, parameters(), point, target, np.array([1.0, 400.0]), {})
+        interval = report.parameters[0]
+        held += interval.low <= friction.from_unit(truth[0]) <= interval.high
+    assert held >= 0.94 * 400

@@ -4,9 +4,10 @@ parameters trade off.
 A calibrated point that reproduces the target line need not be the material's point: when a
 parameter barely moves (phi, c), or two parameters move them the same way, many points fit.
 The interval is that of the point matching the target exactly, found on the local model
-(one Gauss-Newton step from the calibrated point) and propagated from the model's covariance
-and the target's own standard errors by the delta method; along a direction the model cannot
-see it spans the whole range.
+(one Gauss-Newton step from the calibrated point), from the model's covariance and the
+target's own standard errors: the model's error at that point, and the error of its slopes
+over the interval's own width (Fieller's interval, which the delta method alone leaves out);
+along a direction the model cannot see it spans the whole range.
 """
 
 from __future__ import annotations
@@ -127,10 +128,13 @@ def identify(
         root = center.copy()
         root[columns] = np.clip(center[columns] - inverse @ residual, 0.0, 1.0)
         gradient = fit.macro_gradient(root) / tolerances[:, None]
-        covariance = inverse @ gradient @ fit.covariance @ gradient.T @ inverse.T
+        at_root = gradient @ fit.covariance @ gradient.T
         if target_se is not None:  # the root moves with the target: d root / d goal = inverse
-            scaled_se = np.asarray(target_se, dtype=float) / tolerances
-            covariance = covariance + inverse @ np.diag(scaled_se**2) @ inverse.T
+            at_root = at_root + np.diag((np.asarray(target_se, dtype=float) / tolerances) ** 2)
+        covariance = _root_covariance(fit, root, columns, tolerances, inverse, at_root)
+        unbounded = covariance is None
+        if unbounded:
+            covariance = np.diag(np.full(len(columns), math.inf))
         sd = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
         for k, i in enumerate(columns):
             parameter = parameters[i]
@@ -138,6 +142,10 @@ def identify(
             share = float(np.max(np.abs(blind[:, k]))) if len(blind) else 0.0
             if share > VALLEY_SHARE:
                 notes[i] = _blind_note(blind, k, columns, names)
+                continue
+            if unbounded:
+                notes[i] = ("not identified: the model's slopes are too uncertain to bound an "
+                            "interval (tests that vary the parameters further apart would)")
                 continue
             reach_low, reach_high = _blind_reach(root[columns], blind, k)
             low = max(root[i] - CONFIDENCE_Z * sd[k] + reach_low, 0.0)
@@ -161,6 +169,40 @@ def identify(
         for i in range(len(parameters))
     )
     return Identification(reports, tuple(valleys))
+
+
+def _root_covariance(fit, root, columns, tolerances, inverse, at_root) -> np.ndarray | None:
+    """Covariance of the root in u, the slopes' own uncertainty included (Fieller's
+    interval, in n parameters); None when a slope cannot be told from zero at the
+    interval's edge, so the interval has no bound.
+
+    The delta method alone (inverse @ at_root @ inverse.T) reads the model's error at the
+    root only: a slope that is too steep by chance then narrows the interval in proportion,
+    and a calibration tends to stop on such a slope (a flat-looking one earns more tests).
+    At the edge of the interval, z standard deviations away, the model's error also carries
+    the slopes' error times that distance: C = inverse (at_root + z^2 E[dJ dx dx' dJ']) inverse',
+    dx ~ N(0, C), solved for C as one linear system.
+    """
+    n, h = len(columns), 1e-3
+    derivatives = []  # d(scaled macro gradient)/du_j: how the model's error grows with distance
+    for j in columns:
+        up, down = root.copy(), root.copy()
+        up[j], down[j] = up[j] + h, down[j] - h
+        derivatives.append((fit.macro_gradient(up) - fit.macro_gradient(down))
+                           / (2 * h) / tolerances[:, None])
+    cross = [[d_j @ fit.covariance @ d_k.T for d_k in derivatives] for d_j in derivatives]
+
+    def growth(c: np.ndarray) -> np.ndarray:
+        moved = sum(c[a, b] * cross[a][b] for a in range(n) for b in range(n))
+        return CONFIDENCE_Z**2 * inverse @ moved @ inverse.T
+
+    basis = np.eye(n * n)
+    operator = np.column_stack([growth(e.reshape(n, n)).ravel() for e in basis])
+    if np.max(np.abs(np.linalg.eigvals(operator))) >= 1.0:
+        return None
+    first = inverse @ at_root @ inverse.T
+    covariance = np.linalg.solve(np.eye(n * n) - operator, first.ravel()).reshape(n, n)
+    return 0.5 * (covariance + covariance.T)
 
 
 def _blind_reach(root: np.ndarray, blind: np.ndarray, k: int) -> tuple[float, float]:
