@@ -102,6 +102,7 @@ class Counter:
         self.target = problem.target
         self.tests = 0
         self.tests_run = 0
+        self.test_seconds = 0.0  # the tests' own YADE wall times, reused ones included
         self.evaluations = 0
         self.trace: list[dict] = []
         self.start = time.monotonic()
@@ -111,6 +112,8 @@ class Counter:
         for point, result in zip(points, results, strict=True):
             self.tests += result.n_tests
             self.tests_run += result.line.n_run
+            self.test_seconds += sum(float(r.result.get("wall_time_s") or 0.0)
+                                     for r in result.line.records)
             self.evaluations += 1
             self.trace.append({
                 "evaluation": self.evaluations,
@@ -568,13 +571,14 @@ def _publish(report, runs, methods, skipped, starts, budgets, problem, pilot, ar
     summary = _summary(runs, methods, skipped)
     report.add("Per method", benchlib.table(summary, [
         "method", "runs", "successes", "tests_median", "tests_min", "tests_max",
-        "tests_median_successful", "wall_s_median", "wall_s_min", "wall_s_max",
-        "yade_processes_median", "budget", "status",
+        "tests_median_successful", "yade_test_hours_median", "wall_s_median", "wall_s_min",
+        "wall_s_max", "yade_processes_median", "budget", "status",
     ]))
     report.add("Per start point", benchlib.table(runs, [
         "method", "start", "start_point", "success", "tests", "tests_to_first_in_tolerance",
-        "evaluations", "yade_processes", "tests_reused", "wall_s", "best_score", "best_phi_deg",
-        "best_c_pa", "final_point", "truth_error", "truth_in_interval", "stop",
+        "evaluations", "yade_processes", "tests_reused", "wall_s", "yade_test_hours",
+        "best_score", "best_phi_deg", "best_c_pa", "final_point", "truth_error",
+        "truth_in_interval", "stop",
     ]))
     report.add("Start points", benchlib.table(
         [{"start": i, **s} for i, s in enumerate(starts)]))
@@ -616,6 +620,8 @@ def _run_row(method, index, start, ok, reason, extra, counter: Counter, wall, bu
         "evaluations": counter.evaluations,
         "tests_to_first_in_tolerance": first["tests_so_far"] if first else None,
         "wall_s": wall,
+        # a replay from the stores takes seconds; this sum is what the tests cost when run
+        "yade_test_hours": counter.test_seconds / 3600.0,
         "best_score": best["score"] if best else None,
         "best_phi_deg": best["phi_deg"] if best else None,
         "best_c_pa": best["c_pa"] if best else None,
@@ -662,6 +668,7 @@ def _summary(runs: list[dict], methods: list[str], skipped: dict[str, str]) -> l
             "tests_min": benchlib.spread(tests)[0],
             "tests_max": benchlib.spread(tests)[1],
             "tests_median_successful": benchlib.median(good),
+            "yade_test_hours_median": benchlib.median([r["yade_test_hours"] for r in mine]),
             "wall_s_median": benchlib.median(walls),
             "wall_s_min": benchlib.spread(walls)[0],
             "wall_s_max": benchlib.spread(walls)[1],

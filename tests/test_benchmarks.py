@@ -166,6 +166,14 @@ def test_calibrators_helpers(tmp_path, tiny):
     counter = calibrators.Counter(None, store, problem)
     assert counter.samples == 2
     assert counter.score(31.0, 1050.0) == 1.0 and counter.score(math.nan, 0) == 1000.0
+    # A line's YADE seconds are its tests' own, whether they ran now or came from the store.
+    record = types.SimpleNamespace
+    line = types.SimpleNamespace(n_run=1, records=[record(result={"wall_time_s": 30.0}),
+                                                   record(result={"wall_time_s": 12.5})])
+    counter.evaluator = lambda points, replicates: [types.SimpleNamespace(
+        n_tests=2, line=line, phi_deg=31.0, c_pa=1e3) for _ in points]
+    counter([{"friction_deg": 30.0}, {"friction_deg": 31.0}])
+    assert (counter.tests, counter.tests_run, counter.test_seconds) == (4, 2, 85.0)
     parameter = types.SimpleNamespace
     parameters = [parameter(name="friction_deg", min=10.0, max=40.0, start=30.0),
                   parameter(name="cohesion", min=0.0, max=2e5, start=5e4)]
@@ -180,9 +188,11 @@ def test_calibrators_helpers(tmp_path, tiny):
     args.quick = False
     assert calibrators.budgets_of(args, problem, ["cma"]) == {"cma": 60}
     runs = [{"method": "cma", "tests": t, "wall_s": w, "success": s, "yade_processes": t,
-             "budget": 60} for t, w, s in ((8, 10.0, True), (12, 30.0, False))]
+             "yade_test_hours": t / 100, "budget": 60}
+            for t, w, s in ((8, 10.0, True), (12, 30.0, False))]
     summary = calibrators._summary(runs, ["cma", "grainlearning"], {"grainlearning": "no"})
     assert summary[0]["tests_median"] == 10 and summary[0]["successes"] == 1
+    assert summary[0]["yade_test_hours_median"] == pytest.approx(0.1)
     assert summary[1]["runs"] == 0
 
 
