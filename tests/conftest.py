@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -9,6 +11,19 @@ from yadecal.config import Config, parse_config
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = ROOT / "campaigns" / "tiny.toml"
+
+
+def yadecal(*args, **kwargs) -> subprocess.CompletedProcess:
+    """`python -m yadecal ARGS` as a user runs it, its output captured."""
+    return subprocess.run([sys.executable, "-m", "yadecal", *map(str, args)],
+                          capture_output=True, text=True, **kwargs)
+
+
+def yadecal_ok(*args) -> subprocess.CompletedProcess:
+    """yadecal(ARGS), which must succeed: a failure shows its stderr."""
+    done = yadecal(*args)
+    assert done.returncode == 0, done.stderr
+    return done
 
 
 def tiny_data() -> dict:

@@ -17,15 +17,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from tests.conftest import tiny_data
+from tests.conftest import tiny_data, yadecal, yadecal_ok
 
 pytestmark = pytest.mark.yade
-
-
-def yadecal(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "yadecal", *args], capture_output=True, text=True
-    )
 
 
 def quick_base() -> dict:
@@ -56,9 +50,7 @@ def grid(tmp_path_factory):
     file = write_campaign(directory / "grid.campaign.toml", "grid", "values",
                           {"material.cohesion": [0, 20000]})
     out = directory / "out"
-    done = yadecal("campaign", str(file), "--out", str(out), "--jobs", "2")
-    assert done.returncode == 0, done.stderr
-    return file, out, done
+    return file, out, yadecal_ok("campaign", file, "--out", out, "--jobs", "2")
 
 
 def test_grid_campaign_writes_a_row_per_point_and_per_test(grid):

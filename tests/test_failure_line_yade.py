@@ -13,15 +13,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tests.conftest import TINY, processes_under
+from tests.conftest import TINY, processes_under, yadecal
 
 pytestmark = pytest.mark.yade
-
-
-def yadecal(*args: str, **kwargs) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "yadecal", *args], capture_output=True, text=True, **kwargs
-    )
 
 
 @pytest.fixture(scope="module")

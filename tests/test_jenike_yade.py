@@ -4,14 +4,12 @@ shear to failure at lower normal stresses, the yield locus and its Mohr circles.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from tests.conftest import tiny_data, write_toml
+from tests.conftest import tiny_data, write_toml, yadecal, yadecal_ok
 from yadecal.line.yield_locus import REPORTED
 
 pytestmark = pytest.mark.yade
@@ -24,11 +22,6 @@ SHEAR = {"procedure": "jenike", "preshear_normal_stress": PRESHEAR_STRESS,
          "preshear_window": 0.0008, "preshear_tolerance": 0.25}
 
 
-def yadecal(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "yadecal", *args], capture_output=True,
-                          text=True)
-
-
 @pytest.fixture(scope="module")
 def locus(tmp_path_factory):
     root = tmp_path_factory.mktemp("jenike")
@@ -37,9 +30,7 @@ def locus(tmp_path_factory):
     data["shear"] |= SHEAR
     config = write_toml(root / "jenike.toml", data)
     out = root / "out"
-    done = yadecal("shear", str(config), "--out", str(out), "--jobs", "2")
-    assert done.returncode == 0, done.stderr
-    return config, out, done
+    return config, out, yadecal_ok("shear", config, "--out", out, "--jobs", "2")
 
 
 def test_yield_locus_has_every_value_with_its_repeat_uncertainty(locus):
