@@ -372,3 +372,31 @@ def test_common_consolidation_tests_are_valid_configs():
     common = tests[("common_high", 1)].config
     assert common.shear.consolidate_at_preparation_friction
     assert common.material.friction_deg == 24.0
+
+
+def test_comparison_plot_draws_every_run_and_refuses_an_empty_report(tmp_path):
+    from benchmarks import comparison_plot
+
+    def trace(points):
+        return [{"point": {"friction_deg": f, "cohesion": c}, "score": s, "tests_so_far": 12 * k}
+                for k, (f, c, s) in enumerate(points, start=1)]
+
+    report = {
+        "benchmark": "calibrators", "config": "benchmarks/configs/comparison_600.toml",
+        "tests_per_line": 12, "truth": {"friction_deg": 20.0, "cohesion": 1e5},
+        "starts": [{"friction_deg": 28.0, "cohesion": 3.3e4}],
+        "runs": [
+            {"method": "yadecal", "start": 0, "success": True, "tests": 24,
+             "yadecal_status": "CONVERGED", "final_parameters": {"friction_deg": 21.0,
+                                                                 "cohesion": 9e4},
+             "trace": trace([(28.0, 3.3e4, 3.0), (21.0, 9e4, 0.8)])},
+            {"method": "cma", "start": 0, "success": False, "tests": 36, "best_point":
+             {"friction_deg": 30.0, "cohesion": 1e4},
+             "trace": trace([(30.0, 1e4, 1000.0), (25.0, 5e4, 2.0), (26.0, 2e4, 1.5)])},
+        ],
+    }
+    path = tmp_path / "comparison.png"
+    comparison_plot.plot(report, path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(SystemExit, match="no finished runs"):
+        comparison_plot.plot({**report, "runs": []}, path)
