@@ -66,9 +66,10 @@ def plot(report: dict, path: Path) -> None:
             plane.plot(truth[names[0]], truth[names[1]], "*", color="red", ms=14,
                        label="truth")
             plane.legend(fontsize=7)
-        if any(r["trace"] and min(e["point"][names[1]] for e in r["trace"]) > 0
-               for r in runs if r["start"] == start) and _spans_decades(runs, names[1]):
-            plane.set_yscale("log")
+        if _spans_decades(runs, names[1]):  # symlog: a point at 0 (no cohesion) stays in view
+            smallest = min(e["point"][names[1]] for r in runs for e in r["trace"]
+                           if e["point"][names[1]] > 0)
+            plane.set_yscale("symlog", linthresh=smallest)
         plane.set_xlabel(names[0])
         plane.set_ylabel(names[1])
     figure.suptitle(f"{report['benchmark']}: {Path(report['config']).name}, "
