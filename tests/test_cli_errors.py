@@ -19,6 +19,7 @@ import pytest
 from click.testing import CliRunner
 
 from tests.conftest import ROOT, TINY, tiny_data, write_toml
+from tests.conftest import yadecal as run_yadecal
 from yadecal.cli import main
 from yadecal.sim.store import file_lock
 
@@ -48,12 +49,10 @@ def invoke(*args: str):
 
 
 def yadecal(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    """conftest's runner from the source tree, with a time limit."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
-    return subprocess.run(
-        [sys.executable, "-m", "yadecal", *map(str, args)],
-        capture_output=True, text=True, cwd=ROOT, env=env, timeout=timeout,
-    )
+    return run_yadecal(*args, cwd=ROOT, env=env, timeout=timeout)
 
 
 def one_line(text: str) -> str:
