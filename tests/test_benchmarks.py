@@ -400,3 +400,40 @@ def test_comparison_plot_draws_every_run_and_refuses_an_empty_report(tmp_path):
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(SystemExit, match="no finished runs"):
         comparison_plot.plot({**report, "runs": []}, path)
+
+
+def _comparison(outcomes: dict[str, list[tuple[bool, int]]], starts: int = 3) -> dict:
+    """A calibrators report with runs of the given (success, tests), start by start."""
+    runs = [
+        {"method": method, "start": start, "success": success, "tests": tests,
+         "best_score": None if success else 2.5, "yadecal_status": "CONVERGED" if success
+         else "NOISE_FLOOR", "final_parameters": {"friction_deg": 20.0, "cohesion": 1e5},
+         "truth_in_interval": "friction_deg yes, cohesion yes"}
+        for method, results in outcomes.items() for start, (success, tests) in enumerate(results)
+    ]
+    return {"runs": runs, "budgets": {method: 192 for method in outcomes},
+            "starts": [{"friction_deg": 28.0, "cohesion": 33333.0}] * starts}
+
+
+def test_comparison_table_judges_the_goal_on_censored_medians():
+    from benchmarks import comparison_table as ct
+
+    failed = [(False, 192)] * 3
+    met = _comparison({"yadecal": [(True, 72), (True, 96), (False, 192)], "nelder-mead": failed,
+                       "cma": [(True, 180), (False, 192), (False, 192)]})
+    assert "goal: met against cma" in ct.verdict(met)
+    # the better black-box converges in 150: yadecal's 96 is more than half of it
+    faster = _comparison({"yadecal": [(True, 72), (True, 96), (True, 120)],
+                          "nelder-mead": [(True, 140), (True, 150), (True, 160)], "cma": failed})
+    assert "goal: not met against nelder-mead" in ct.verdict(faster)
+    # a lower success rate fails the goal however few tests the successes took
+    rarer = _comparison({"yadecal": [(True, 24), (False, 192), (False, 192)],
+                         "nelder-mead": [(True, 180), (True, 190), (False, 192)], "cma": failed})
+    assert "goal: not met" in ct.verdict(rarer) and "success rate lower" in ct.verdict(rarer)
+    partial = _comparison({"yadecal": [(True, 72)], "nelder-mead": [], "cma": []})
+    assert "not judged yet, 8 of 9 runs to go" in ct.verdict(partial)
+    assert ct.censored_median(partial["runs"], 192) == (72.0, False)
+    assert ct.censored_median([{"success": True, "tests": 72}, {"success": False, "tests": 192}],
+                              192) == (132.0, True)
+    assert len(ct.table(met).splitlines()) == 2 + 9
+    assert "| 0 (28 deg, 33333 Pa) | yadecal | CONVERGED | 72 |" in ct.table(met)
