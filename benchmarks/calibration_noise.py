@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.calibrators import parse_truth
 from tests.shear_doubles import (
     BOUNDS,
     STARTS,
@@ -110,6 +111,18 @@ def _jacobian_ratio(outcome, peak) -> list[list[float]]:
     return ratios
 
 
+def _start(text: str) -> dict[str, float]:
+    """A --start value: every parameter of TRUTH, within BOUNDS."""
+    point = parse_truth(text)
+    if set(point) != set(TRUTH):
+        raise ValueError(f"{text!r} must give exactly {', '.join(TRUTH)}")
+    for name, value in point.items():
+        low, high = BOUNDS[name]
+        if not low <= value <= high:
+            raise ValueError(f"{name}={value:g} is outside its bounds [{low:g}, {high:g}]")
+    return point
+
+
 def _z(report, truth: float) -> float:
     half = (report.high - report.low) / 2
     return (report.estimate - truth) / (half / 1.96) if half > 0 else float("nan")
@@ -129,20 +142,28 @@ def main() -> None:
                         help="override cohesion's scale [default: yadecal's, log here]")
     parser.add_argument("--linear-double", action="store_true",
                         help="a peak line linear in both parameters (no model error)")
+    parser.add_argument("--start", action="append", default=[], metavar="NAME=VALUE,...",
+                        help="a start point instead of the four 8 deg and a factor 3 from the "
+                             f"truth {TRUTH} (repeatable), e.g. friction_deg=40,cohesion=7e5 "
+                             "where friction's effect saturates")
     args = parser.parse_args()
+    try:
+        starts = [_start(text) for text in args.start] or list(STARTS)
+    except ValueError as error:
+        parser.error(f"--start: {error}")
     if args.target_tests and args.target_tests < 2 * len(STRESSES):
         parser.error(f"--target-tests: a line needs at least {2 * len(STRESSES)} tests")
     runs = [
         {"start": s, "seed": seed,
          **one_run(start, seed, args.method, args.budget, args.residual, args.target_tests,
                    args.cohesion_scale, linear_response if args.linear_double else response)}
-        for s, start in enumerate(STARTS)
+        for s, start in enumerate(starts)
         for seed in range(args.seeds)
     ]
     converged = [r for r in runs if r["status"] == Status.CONVERGED.name]
     lines = [
         f"# calibrator on the noisy double ({args.method}, {args.seeds} seeds x "
-        f"{len(STARTS)} starts, budget {args.budget}"
+        f"{len(starts)} starts, budget {args.budget}"
         + (", peak and residual lines" if args.residual else "")
         + (f", target measured from {args.target_tests} tests" if args.target_tests else "")
         + (f", cohesion on a {args.cohesion_scale} scale" if args.cohesion_scale else "")
@@ -153,10 +174,10 @@ def main() -> None:
         "covers | cohesion CI covers | friction identified | friction within 3 deg |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for s in [*range(len(STARTS)), None]:
+    for s in [*range(len(starts)), None]:
         chosen = [r for r in runs if s is None or r["start"] == s]
         tests = [r["tests"] for r in chosen]
-        start = STARTS[s] if s is not None else None
+        start = starts[s] if s is not None else None
         name = f"{start['friction_deg']:g} deg, {start['cohesion']:g} Pa" if start else "all"
 
         def share(key, part=None, rows=chosen):
@@ -196,7 +217,9 @@ def main() -> None:
     stem = (f"calibration_noise_{args.method}" + ("_residual" if args.residual else "")
             + (f"_target{args.target_tests}" if args.target_tests else "")
             + (f"_{args.cohesion_scale}_cohesion" if args.cohesion_scale else "")
-            + ("_linear_double" if args.linear_double else ""))
+            + ("_linear_double" if args.linear_double else "")
+            + ("_start_" + "_".join(f"{p['friction_deg']:g}_{p['cohesion']:g}" for p in starts)
+               if args.start else ""))
     (RESULTS / f"{stem}.md").write_text(text + "\n")
     (RESULTS / f"{stem}.json").write_text(
         json.dumps(json_safe({"command": " ".join(sys.argv), "runs": runs}), indent=1) + "\n"
