@@ -24,8 +24,8 @@ from yadecal.sim.runner import SCRIPT_FILE
 from yadecal.sim.store import RESULT_FILE, SAMPLES, TESTS, RunStore, write_json_atomic
 
 MODULES = ("benchlib", "calibration_noise", "calibrators", "common_consolidation",
-           "comparison_plot", "comparison_table", "failure_line", "lip_share", "overhead", "peak_estimators", "quasistatic", "scaling",
-           "speedup", "step_cost")
+           "comparison_plot", "comparison_table", "failure_line", "lip_share", "overhead",
+           "peak_estimators", "quasistatic", "scaling", "speedup", "step_cost")
 
 
 @pytest.fixture(scope="module")
