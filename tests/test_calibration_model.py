@@ -97,6 +97,31 @@ def test_more_tests_predicted_to_shrink_the_uncertainty_of_their_direction():
     assert after[1, 0] / before[1, 0] < after[1, 1] / before[1, 1]
 
 
+
+def test_repeats_tell_the_noise_apart_from_a_stretched_models_misfit():
+    # a response that the local linear model cannot follow (an interaction of the two
+    # parameters), fitted over points far apart, as after a long step: the residuals hold
+    # the misfit, the spread of repeats (same point and stress, other seeds) does not
+    def twisted(u):
+        a, slope = linear_truth(u)
+        d = (u[0] - 0.5) * (u[1] - 0.5)
+        return a + 8000.0 * d, slope + 0.2 * d
+
+    corners = [(0.1, 0.1), (0.9, 0.1), (0.1, 0.9), (0.9, 0.9)]
+    noise = 0.05 * np.sqrt(np.mean(STRESSES**2))
+    centre = np.array([0.5, 0.5])
+    stretched = fit_local_model(*measured_at(corners, 3, 0.05, 4, twisted), centre, locality=1.0)
+    assert stretched.noise_sd_pa > 1.5 * noise
+    assert stretched.repeat_noise_sd_pa == pytest.approx(noise, rel=0.3)
+    assert stretched.repeat_dof == pytest.approx(4 * 4 * 2 * math.exp(-0.5 * 0.32), rel=1e-6)
+    assert stretched.noise_ratio < 0.6
+    # on a response it can follow both say the same; without repeats the ratio stays 1
+    straight = fit_local_model(*measured_at(corners, 3, 0.05, 4), centre, locality=1.0)
+    assert straight.noise_ratio > 0.8
+    single = fit_local_model(*measured_at(corners, 1, 0.05, 4, twisted), centre, locality=1.0)
+    assert single.repeat_dof == 0 and single.noise_ratio == 1.0
+
+
 def parameters():
     return (Parameter("friction_deg", 20.0, 5.0, 45.0),
             Parameter("cohesion", 6e4, 0.0, 1e6, scale="log"))
@@ -234,6 +259,17 @@ def test_noisy_double_converges_and_its_friction_interval_covers_the_truth_in_mo
         assert "nan" not in friction.interval()
     assert converged >= 8 and covered >= 7
 
+
+
+def test_far_from_a_saturated_start_the_misfit_is_not_taken_for_the_noise_floor():
+    # from 40 deg and 10 times the cohesion, friction's effect saturates and the long first
+    # steps stretch the model; its residuals then said the tolerance needed more tests than
+    # the budget had, and 12 of 20 runs stopped at NOISE_FLOOR after a median 100 of 600
+    # tests.  The repeats' spread tells the noise from the misfit: more seeds, not a stop.
+    start = {"friction_deg": 40.0, "cohesion": 6e5}
+    statuses = [calibrate(noisy_problem(start), NoisyShearDouble(seed=seed)).status
+                for seed in range(10)]
+    assert statuses.count(Status.CONVERGED) >= 8, statuses
 
 # -- the pilot and the plan ----------------------------------------------------------------------
 

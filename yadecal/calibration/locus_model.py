@@ -164,6 +164,7 @@ class LocusFit:
         noise = (line.noise_sd_pa, math.inf if preshear is None else preshear.noise_sd_pa)
         self.noise_sd_pa = line.noise_sd_pa if all(map(math.isfinite, noise)) else math.nan
         self.dof = line.dof if preshear is None else min(line.dof, preshear.dof)
+        self.noise_ratio = line.noise_ratio
         self.n_tests = line.n_tests
         self.effective_tests = line.effective_tests
 

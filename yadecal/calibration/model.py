@@ -22,6 +22,7 @@ RELATIVE_NOISE_FLOOR = 1e-9  # a noise-free double still gets finite, tiny stand
 MIN_SPREAD = 1e-9  # a parameter the weighted tests do not vary is not in the model
 CURVATURE_SIGMAS = 3.0  # a quadratic term stays only when this many standard errors from 0
 LEVEL_SHRINK = 8.0  # tests' worth of the pooled noise mixed into each normal stress's own
+REPEAT_DOF = 8.0  # repeats' dof below which their spread does not gainsay the residuals
 DEG = 180.0 / math.pi
 
 
@@ -47,6 +48,16 @@ class LocalFit:
     dof: float  # sum of the locality weights minus the coefficients
     n_tests: int
     effective_tests: float  # sum of the locality weights
+    repeat_noise_sd_pa: float = math.nan  # the same, from repeats alone (no model in it)
+    repeat_dof: float = 0.0
+
+    @property
+    def noise_ratio(self) -> float:
+        """The repeats' noise over the residuals' (at most 1): below 1 the residuals hold the
+        model's misfit of far tests as well as noise, which tests near the centre shrink."""
+        if not (self.repeat_dof >= REPEAT_DOF and self.noise_sd_pa > 0):
+            return 1.0
+        return min(1.0, self.repeat_noise_sd_pa / self.noise_sd_pa)
 
     @property
     def n_parameters(self) -> int:
@@ -140,6 +151,7 @@ class StackedFit:
         noise = [f.noise_sd_pa for f in fits]
         self.noise_sd_pa = max(noise) if all(map(math.isfinite, noise)) else math.nan
         self.dof = min(f.dof for f in fits)
+        self.noise_ratio = max(f.noise_ratio for f in fits)
         self.n_tests = first.n_tests
         self.effective_tests = first.effective_tests
 
@@ -248,11 +260,30 @@ def fit_local_model(
             break
         curved.remove(weakest[1])
     coefficients, covariance, variance, gram, meat, dof = fit
+    repeat_variance, repeat_dof = repeat_noise(u, sigma, tau, weights * precision, weights)
     return LocalFit(
         center, tuple(columns), tuple(curved), sigma_ref, coefficients, covariance, gram, meat,
         level_precision, noise_sd_pa=math.sqrt(variance), dof=dof, n_tests=len(tau),
         effective_tests=float(np.sum(locality_weight(du, locality))),
+        repeat_noise_sd_pa=math.sqrt(repeat_variance), repeat_dof=repeat_dof,
     )
+
+
+def repeat_noise(u, sigma, tau, weights, locality) -> tuple[float, float]:
+    """Noise variance of one test from the spread of repeats alone (tests at one point and
+    normal stress, other seeds), weighted as the model's residuals are, and its dof.
+
+    No model enters it, so it is the noise without the misfit of a model that is stretched
+    over far points after a long step."""
+    groups: dict[tuple, list[int]] = {}
+    for i, key in enumerate(map(tuple, np.column_stack([u, sigma]))):
+        groups.setdefault(key, []).append(i)
+    squared = dof = 0.0
+    for members in (np.array(m) for m in groups.values() if len(m) > 1):
+        spread = tau[members] - np.mean(tau[members])
+        squared += float(np.sum(weights[members] * spread**2))
+        dof += float(np.mean(locality[members])) * (len(members) - 1)
+    return (squared / dof if dof > 0 else math.nan), dof
 
 
 def _level_precision(sigma, tau, weights, x) -> dict[float, float]:

@@ -178,9 +178,11 @@ class Planner:
             return None
         return point
 
-    def lines_for_precision(self, fit: Model, wanted: dict[int, float], most: int) -> int:
+    def lines_for_precision(self, fit: Model, wanted: dict[int, float], most: int,
+                            noise_scale: float = 1.0) -> int:
         """The fewest lines of new seeds at the best point after which the model's standard
-        error of each value k in `wanted` is at most wanted[k]; most + 1 if more than `most`."""
+        error of each value k in `wanted` is at most wanted[k] (with the model's noise times
+        `noise_scale`); most + 1 if more than `most`."""
         if not math.isfinite(fit.noise_sd_pa):
             return 1  # no residual dof yet: one more line tells the noise
         stresses = self.evidence.stresses
@@ -189,7 +191,7 @@ class Planner:
             rows = [fit.center] * (lines * len(stresses))
             covariance = fit.covariance_with(rows, stresses * lines)
             gradient = fit.macro_gradient(fit.center)
-            se = np.sqrt(np.diag(gradient @ covariance @ gradient.T))
+            se = noise_scale * np.sqrt(np.diag(gradient @ covariance @ gradient.T))
             return all(se[k] <= wanted[k] for k in wanted)
 
         if not enough(most):
@@ -203,11 +205,18 @@ class Planner:
     def replicates(self, fit: Model, wanted: dict[int, float]) -> tuple[int, int]:
         """Lines of new seeds to measure at the best point now (0 when the budget cannot buy
         the precision `wanted`), and the lines that precision needs.  A model with too few
-        residual dof to judge its noise gets a batch anyway."""
+        residual dof to judge its noise gets a batch anyway, and so does one whose repeats
+        say the budget can buy it: the residuals then hold misfit that tests here shrink."""
         per_line, left = self.evidence.problem.tests_per_line, self.evidence.left
         lines = self.lines_for_precision(fit, wanted, left // per_line)
         if lines * per_line > left and fit.dof < VERDICT_DOF and left >= per_line:
             lines = min(MAX_REPLICATES_PER_BATCH, left // per_line)  # too few tests to judge
         elif lines * per_line > left:
-            return 0, lines
+            hopeful = self.lines_for_precision(fit, wanted, left // per_line, fit.noise_ratio)
+            if hopeful * per_line > left:
+                return 0, lines
+            self.log(f"the model's residuals ({fit.noise_sd_pa:.3g} Pa per test) are "
+                     f"{1 / fit.noise_ratio:.2g} times the repeats' spread: more seeds here "
+                     "before judging the noise floor")
+            lines = hopeful
         return min(lines, MAX_REPLICATES_PER_BATCH), lines
