@@ -12,14 +12,12 @@ its model of all tests instead, so its end is marked where it stopped, with its 
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from benchmarks.benchlib import RESULTS
+from benchmarks.comparison_table import load_report
 
 COLOURS = {"yadecal": "tab:blue", "nelder-mead": "tab:orange", "cma": "tab:green",
            "grainlearning": "tab:purple"}
@@ -83,13 +81,9 @@ def _spans_decades(runs: list[dict], name: str) -> bool:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("report", type=Path, nargs="?", default=RESULTS / "calibrators_600.json")
-    args = parser.parse_args()
-    if not args.report.exists():
-        parser.error(f"{args.report}: no such report; run benchmarks.calibrators first")
-    path = args.report.with_suffix(".png")
-    plot(json.loads(args.report.read_text()), path)
+    report_path, report = load_report(__doc__.splitlines()[0])
+    path = report_path.with_suffix(".png")
+    plot(report, path)
     print(f"wrote {path}")
 
 

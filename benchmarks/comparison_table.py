@@ -125,15 +125,20 @@ def verdict(report: dict) -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def load_report(description: str) -> tuple[Path, dict]:
+    """The report named on the command line (default: the 600-sphere comparison's), read."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("report", type=Path, nargs="?", default=RESULTS / "calibrators_600.json")
     args = parser.parse_args()
     if not args.report.exists():
         parser.error(f"{args.report}: no such report; run benchmarks.calibrators first")
-    report = json.loads(args.report.read_text())
+    return args.report, json.loads(args.report.read_text())
+
+
+def main() -> None:
+    path, report = load_report(__doc__.splitlines()[0])
     if not report["runs"]:
-        raise SystemExit(f"{args.report}: the report has no finished runs yet")
+        raise SystemExit(f"{path}: the report has no finished runs yet")
     print(table(report))
     print()
     print(verdict(report))
