@@ -7,7 +7,8 @@ black-box method, at an equal or higher success rate.
 A run that did not succeed has spent its budget without converging, so its tests to
 converge are only known to exceed the budget: medians are taken with failures counted as
 "more than the budget", and the goal is judged on those censored medians (a black-box
-median above the budget B is met by a yadecal median of at most B / 2). Success rates carry
+median above the budget B is met by a yadecal median of at most B / 2; a larger one is
+"not shown", since the black-box's true median is unknown beyond B). Success rates carry
 their exact (Clopper-Pearson) 95% interval: three starts say little, and the table says so.
 """
 
@@ -117,11 +118,16 @@ def verdict(report: dict) -> str:
         censored_median(ours, budget), censored_median(theirs, budget))
     half = their_median / 2  # a censored median of theirs only makes the true half larger
     tests_ok = not censored and median <= half
-    met = "met" if rate_ok and tests_ok else "not met"
+    if rate_ok and not tests_ok and their_censored and not censored:
+        met = "not shown"  # theirs is known only to exceed the budget: it may be > 2 x ours
+    else:
+        met = "met" if rate_ok and tests_ok else "not met"
     lines.append(
         f"goal: {met} against {better} (success rate {'equal or higher' if rate_ok else 'lower'};"
         f" yadecal's median {'more than ' if censored else ''}{median:g} tests against "
-        f"{'more than ' if their_censored else ''}{half:g}, half of {better}'s median)")
+        f"{'more than ' if their_censored else ''}{half:g}, half of {better}'s median"
+        + (f"; it would take {better}'s median above {2 * median:g}, a budget of at least that"
+           " to show" if met == "not shown" else "") + ")")
     return "\n".join(lines)
 
 

@@ -430,6 +430,12 @@ def test_comparison_table_judges_the_goal_on_censored_medians():
     rarer = _comparison({"yadecal": [(True, 24), (False, 192), (False, 192)],
                          "nelder-mead": [(True, 180), (True, 190), (False, 192)], "cma": failed})
     assert "goal: not met" in ct.verdict(rarer) and "success rate lower" in ct.verdict(rarer)
+    # the black-box methods never converge within the budget: 120 is not half of "more than
+    # 192", nor shown to be more
+    unknown = _comparison({"yadecal": [(True, 72), (True, 120), (False, 192)],
+                           "nelder-mead": failed, "cma": failed})
+    assert "goal: not shown against" in ct.verdict(unknown)
+    assert "above 240" in ct.verdict(unknown)
     partial = _comparison({"yadecal": [(True, 72)], "nelder-mead": [], "cma": []})
     assert "not judged yet, 8 of 9 runs to go" in ct.verdict(partial)
     assert ct.censored_median(partial["runs"], 192) == (72.0, False)
