@@ -97,7 +97,6 @@ def test_more_tests_predicted_to_shrink_the_uncertainty_of_their_direction():
     assert after[1, 0] / before[1, 0] < after[1, 1] / before[1, 1]
 
 
-
 def test_repeats_tell_the_noise_apart_from_a_stretched_models_misfit():
     # a response that the local linear model cannot follow (an interaction of the two
     # parameters), fitted over points far apart, as after a long step: the residuals hold
@@ -260,7 +259,6 @@ def test_noisy_double_converges_and_its_friction_interval_covers_the_truth_in_mo
     assert converged >= 8 and covered >= 7
 
 
-
 def test_far_from_a_saturated_start_the_misfit_is_not_taken_for_the_noise_floor():
     # from 40 deg and 10 times the cohesion, friction's effect saturates and the long first
     # steps stretch the model; its residuals then said the tolerance needed more tests than
@@ -270,6 +268,7 @@ def test_far_from_a_saturated_start_the_misfit_is_not_taken_for_the_noise_floor(
     statuses = [calibrate(noisy_problem(start), NoisyShearDouble(seed=seed)).status
                 for seed in range(10)]
     assert statuses.count(Status.CONVERGED) >= 8, statuses
+
 
 # -- the pilot and the plan ----------------------------------------------------------------------
 
