@@ -3,6 +3,7 @@ could fail: a known linear truth, a curvature that is or is not there, a blind d
 
 import dataclasses
 import math
+import types
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ from tests.shear_doubles import STARTS, TRUTH, NoisyShearDouble, noisy_problem
 from yadecal.calibration.calibrator import Parameter, Problem, Status, Target, calibrate
 from yadecal.calibration.identification import identify
 from yadecal.calibration.model import fit_local_model
+from yadecal.calibration.moves import Planner
 from yadecal.calibration.problem import default_scale
 
 STRESSES = np.array([10e3, 20e3, 30e3, 40e3])
@@ -119,6 +121,30 @@ def test_repeats_tell_the_noise_apart_from_a_stretched_models_misfit():
     assert straight.noise_ratio > 0.8
     single = fit_local_model(*measured_at(corners, 1, 0.05, 4, twisted), centre, locality=1.0)
     assert single.repeat_dof == 0 and single.noise_ratio == 1.0
+
+
+def test_exactly_equal_repeats_buy_seeds_instead_of_a_noise_floor():
+    # a deterministic response the model cannot follow: the repeats agree to the last bit
+    # (noise ratio 0), so the residuals are all misfit and the budget is not the limit
+    def twisted(u):
+        a, slope = linear_truth(u)
+        d = (u[0] - 0.5) * (u[1] - 0.5)
+        return a + 8000.0 * d, slope + 0.2 * d
+
+    corners = [(0.1, 0.1), (0.9, 0.1), (0.1, 0.9), (0.9, 0.9)]
+    fit = fit_local_model(*measured_at(corners, 3, 0.0, 4, twisted), np.array([0.5, 0.5]),
+                          locality=1.0)
+    assert fit.noise_ratio == 0.0 and fit.noise_sd_pa > 0
+    problem = types.SimpleNamespace(target=None, tests_per_line=4)
+    evidence = types.SimpleNamespace(problem=problem, names=["a", "b"], left=8,
+                                     stresses=list(STRESSES))
+    logged = []
+    planner = Planner(evidence, logged.append)
+    wanted = {0: 1e-3, 1: 1.0}  # far beyond what 8 tests buy at the residuals' spread
+    assert planner.lines_for_precision(fit, wanted, 2) > 2
+    batch, _ = planner.replicates(fit, wanted)
+    assert batch >= 1
+    assert "0 of the model's residuals" in logged[-1]
 
 
 def parameters():

@@ -215,8 +215,8 @@ class Planner:
             hopeful = self.lines_for_precision(fit, wanted, left // per_line, fit.noise_ratio)
             if hopeful * per_line > left:
                 return 0, lines
-            self.log(f"the model's residuals ({fit.noise_sd_pa:.3g} Pa per test) are "
-                     f"{1 / fit.noise_ratio:.2g} times the repeats' spread: more seeds here "
-                     "before judging the noise floor")
+            self.log(f"the repeats' spread is {fit.noise_ratio:.2g} of the model's residuals "
+                     f"({fit.noise_sd_pa:.3g} Pa per test): more seeds here before judging "
+                     "the noise floor")
             lines = hopeful
         return min(lines, MAX_REPLICATES_PER_BATCH), lines
