@@ -25,12 +25,14 @@ class Progress:
         self.interactive = self.stream.isatty()
         self.start = time.monotonic()
         self.running = self.done = self.failed = self.reused = 0
+        self.slots = 0  # most tests seen running at once: the pool's width, for the estimate
         self.run_seconds: list[float] = []
         self._lock = threading.Lock()
 
     def started(self) -> None:
         with self._lock:
             self.running += 1
+            self.slots = max(self.slots, self.running)
 
     def finished(self, record: object) -> None:
         with self._lock:
@@ -46,11 +48,14 @@ class Progress:
             self._write(self.line() + "\n")
 
     def eta(self) -> float | None:
-        """Mean time of the runs finished so far times the remaining runs, over the pool."""
+        """Mean time of the runs finished so far times the remaining runs, over the pool.
+
+        The pool's width is the most tests seen running at once: at the moment a test
+        finishes, the next has not started yet, so the running count is one short."""
         remaining = self.total - self.done
         if not self.run_seconds or remaining == 0:
             return None
-        parallel = max(self.running, 1)
+        parallel = max(min(self.slots, remaining), 1)
         return sum(self.run_seconds) / len(self.run_seconds) * remaining / parallel
 
     def line(self) -> str:
