@@ -88,6 +88,8 @@ def success_rate(runs: list[dict]) -> tuple[int, int, float, float]:
 
 def _describe(method: str, runs: list[dict], budget: int) -> str:
     k, n, low, high = success_rate(runs)
+    if not n:
+        return f"{method}: no finished run yet"
     median, censored = censored_median(runs, budget)
     shown = f"more than {median:g}" if censored else f"{median:g}"
     return (f"{method}: {k} of {n} successful (95% interval {low:.0%} .. {high:.0%}), "

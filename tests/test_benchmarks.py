@@ -438,6 +438,7 @@ def test_comparison_table_judges_the_goal_on_censored_medians():
     assert "above 240" in ct.verdict(unknown)
     partial = _comparison({"yadecal": [(True, 72)], "nelder-mead": [], "cma": []})
     assert "not judged yet, 8 of 9 runs to go" in ct.verdict(partial)
+    assert "cma: no finished run yet" in ct.verdict(partial) and "nan" not in ct.verdict(partial)
     assert ct.censored_median(partial["runs"], 192) == (72.0, False)
     assert ct.censored_median([{"success": True, "tests": 72}, {"success": False, "tests": 192}],
                               192) == (132.0, True)
