@@ -99,40 +99,38 @@ def test_more_tests_predicted_to_shrink_the_uncertainty_of_their_direction():
     assert after[1, 0] / before[1, 0] < after[1, 1] / before[1, 1]
 
 
+def twisted(u):
+    """linear_truth plus an interaction of the two parameters, which the model cannot follow."""
+    a, slope = linear_truth(u)
+    d = (u[0] - 0.5) * (u[1] - 0.5)
+    return a + 8000.0 * d, slope + 0.2 * d
+
+
+CORNERS = [(0.1, 0.1), (0.9, 0.1), (0.1, 0.9), (0.9, 0.9)]  # far apart, as after a long step
+
+
 def test_repeats_tell_the_noise_apart_from_a_stretched_models_misfit():
     # a response that the local linear model cannot follow (an interaction of the two
     # parameters), fitted over points far apart, as after a long step: the residuals hold
     # the misfit, the spread of repeats (same point and stress, other seeds) does not
-    def twisted(u):
-        a, slope = linear_truth(u)
-        d = (u[0] - 0.5) * (u[1] - 0.5)
-        return a + 8000.0 * d, slope + 0.2 * d
-
-    corners = [(0.1, 0.1), (0.9, 0.1), (0.1, 0.9), (0.9, 0.9)]
     noise = 0.05 * np.sqrt(np.mean(STRESSES**2))
     centre = np.array([0.5, 0.5])
-    stretched = fit_local_model(*measured_at(corners, 3, 0.05, 4, twisted), centre, locality=1.0)
+    stretched = fit_local_model(*measured_at(CORNERS, 3, 0.05, 4, twisted), centre, locality=1.0)
     assert stretched.noise_sd_pa > 1.5 * noise
     assert stretched.repeat_noise_sd_pa == pytest.approx(noise, rel=0.3)
     assert stretched.repeat_dof == pytest.approx(4 * 4 * 2 * math.exp(-0.5 * 0.32), rel=1e-6)
     assert stretched.noise_ratio < 0.6
     # on a response it can follow both say the same; without repeats the ratio stays 1
-    straight = fit_local_model(*measured_at(corners, 3, 0.05, 4), centre, locality=1.0)
+    straight = fit_local_model(*measured_at(CORNERS, 3, 0.05, 4), centre, locality=1.0)
     assert straight.noise_ratio > 0.8
-    single = fit_local_model(*measured_at(corners, 1, 0.05, 4, twisted), centre, locality=1.0)
+    single = fit_local_model(*measured_at(CORNERS, 1, 0.05, 4, twisted), centre, locality=1.0)
     assert single.repeat_dof == 0 and single.noise_ratio == 1.0
 
 
 def test_exactly_equal_repeats_buy_seeds_instead_of_a_noise_floor():
     # a deterministic response the model cannot follow: the repeats agree to the last bit
     # (noise ratio 0), so the residuals are all misfit and the budget is not the limit
-    def twisted(u):
-        a, slope = linear_truth(u)
-        d = (u[0] - 0.5) * (u[1] - 0.5)
-        return a + 8000.0 * d, slope + 0.2 * d
-
-    corners = [(0.1, 0.1), (0.9, 0.1), (0.1, 0.9), (0.9, 0.9)]
-    fit = fit_local_model(*measured_at(corners, 3, 0.0, 4, twisted), np.array([0.5, 0.5]),
+    fit = fit_local_model(*measured_at(CORNERS, 3, 0.0, 4, twisted), np.array([0.5, 0.5]),
                           locality=1.0)
     assert fit.noise_ratio == 0.0 and fit.noise_sd_pa > 0
     problem = types.SimpleNamespace(target=None, tests_per_line=4)
