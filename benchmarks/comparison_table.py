@@ -10,11 +10,14 @@ converge are only known to exceed the budget: medians are taken with failures co
 median above the budget B is met by a yadecal median of at most B / 2; a larger one is
 "not shown", since the black-box's true median is unknown beyond B). Success rates carry
 their exact (Clopper-Pearson) 95% interval: three starts say little, and the table says so.
+With runs still to go, the goal is judged only if every way they could end (each a failure,
+or a success after any whole number of failure lines up to its budget) gives the same verdict.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 from pathlib import Path
@@ -96,26 +99,17 @@ def _describe(method: str, runs: list[dict], budget: int) -> str:
             f"median tests to converge {shown}")
 
 
-def verdict(report: dict) -> str:
-    """Each method's success rate and median, and whether the goal is met, not met, or cannot
-    be judged yet (runs missing)."""
-    runs, starts = report["runs"], len(report["starts"])
-    budget = max(report["budgets"].values())
-    methods = [m for m in report["budgets"] if m == "yadecal" or m in BLACK_BOXES]
-    by_method = {m: [r for r in runs if r["method"] == m] for m in methods}
-    lines = [_describe(m, by_method[m], report["budgets"][m]) for m in methods]
-    missing = sum(starts - len(by_method[m]) for m in methods)
-    if missing:
-        lines.append(f"goal: not judged yet, {missing} of {starts * len(methods)} runs to go")
-        return "\n".join(lines)
-    others = [m for m in methods if m != "yadecal"]
-    if "yadecal" not in methods or not others:
-        lines.append("goal: not judged, the comparison needs yadecal and a black-box method")
-        return "\n".join(lines)
-    better = min(others, key=lambda m: (-success_rate(by_method[m])[0],
+def _successes(runs: list[dict]) -> int:
+    return sum(bool(r["success"]) for r in runs)
+
+
+def judge(by_method: dict[str, list[dict]], budget: int) -> tuple[str, str]:
+    """("met", "not met" or "not shown", the sentence after "goal: ") for complete runs."""
+    others = [m for m in by_method if m != "yadecal"]
+    better = min(others, key=lambda m: (-_successes(by_method[m]),
                                         censored_median(by_method[m], budget)))
     ours, theirs = by_method["yadecal"], by_method[better]
-    rate_ok = success_rate(ours)[0] >= success_rate(theirs)[0]
+    rate_ok = _successes(ours) >= _successes(theirs)
     (median, censored), (their_median, their_censored) = (
         censored_median(ours, budget), censored_median(theirs, budget))
     half = their_median / 2  # a censored median of theirs only makes the true half larger
@@ -124,12 +118,71 @@ def verdict(report: dict) -> str:
         met = "not shown"  # theirs is known only to exceed the budget: it may be > 2 x ours
     else:
         met = "met" if rate_ok and tests_ok else "not met"
-    lines.append(
-        f"goal: {met} against {better} (success rate {'equal or higher' if rate_ok else 'lower'};"
+    return met, (
+        f"{met} against {better} (success rate {'equal or higher' if rate_ok else 'lower'};"
         f" yadecal's median {'more than ' if censored else ''}{median:g} tests against "
         f"{'more than ' if their_censored else ''}{half:g}, half of {better}'s median"
         + (f"; it would take {better}'s median above {2 * median:g}, a budget of at least that"
            " to show" if met == "not shown" else "") + ")")
+
+
+#: Most outcome combinations of the runs to go that verdict() tries before it waits for them.
+MOST_COMBINATIONS = 250_000
+
+
+def outcomes_to_go(by_method, starts: int, budgets: dict[str, int], step: int):
+    """Every way the missing runs could end: each a failure (its budget spent) or a success
+    after step, 2 step, ... tests up to its budget; yields complete by_method dicts."""
+    missing = [(m, s) for m in by_method for s in range(starts - len(by_method[m]))]
+    choices = [[{"success": False, "tests": budgets[m]}]
+               + [{"success": True, "tests": t} for t in range(step, budgets[m] + 1, step)]
+               for m, _ in missing]
+    for combination in itertools.product(*choices):
+        complete = {m: list(runs) for m, runs in by_method.items()}
+        for (m, _), run in zip(missing, combination, strict=True):
+            complete[m].append(run)
+        yield complete
+
+
+def decided_early(by_method, starts: int, budgets: dict[str, int], step: int) -> str | None:
+    """The goal's verdict if every way the missing runs could end gives the same one (then
+    waiting for them cannot change it), else None. Also None when there are too many ways
+    to try."""
+    missing = sum(starts - len(runs) for runs in by_method.values())
+    ways = math.prod(budgets[m] // step + 1 for m in by_method
+                     for _ in range(starts - len(by_method[m])))
+    if not missing or ways > MOST_COMBINATIONS:
+        return None
+    budget = max(budgets.values())
+    verdicts = {judge(complete, budget)[0]
+                for complete in outcomes_to_go(by_method, starts, budgets, step)}
+    return verdicts.pop() if len(verdicts) == 1 else None
+
+
+def verdict(report: dict) -> str:
+    """Each method's success rate and median, and whether the goal is met, not met, or cannot
+    be judged yet (runs missing that could still change it)."""
+    runs, starts = report["runs"], len(report["starts"])
+    budget = max(report["budgets"].values())
+    methods = [m for m in report["budgets"] if m == "yadecal" or m in BLACK_BOXES]
+    by_method = {m: [r for r in runs if r["method"] == m] for m in methods}
+    lines = [_describe(m, by_method[m], report["budgets"][m]) for m in methods]
+    if "yadecal" not in methods or len(methods) < 2:
+        lines.append("goal: not judged, the comparison needs yadecal and a black-box method")
+        return "\n".join(lines)
+    missing = sum(starts - len(by_method[m]) for m in methods)
+    if not missing:
+        lines.append(f"goal: {judge(by_method, budget)[1]}")
+        return "\n".join(lines)
+    step = report.get("tests_per_line", 1)  # every method spends its tests line by line
+    budgets = {m: report["budgets"][m] for m in methods}
+    if early := decided_early(by_method, starts, budgets, step):
+        lines.append(
+            f"goal: {early}, whatever the {missing} of {starts * len(methods)} runs to go give"
+            f" (each tried as a failure and as a success after every {step} tests up to its"
+            " budget)")
+    else:
+        lines.append(f"goal: not judged yet, {missing} of {starts * len(methods)} runs to go")
     return "\n".join(lines)
 
 

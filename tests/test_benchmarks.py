@@ -442,5 +442,18 @@ def test_comparison_table_judges_the_goal_on_censored_medians():
     assert ct.censored_median(partial["runs"], 192) == (72.0, False)
     assert ct.censored_median([{"success": True, "tests": 72}, {"success": False, "tests": 192}],
                               192) == (132.0, True)
+    # runs to go that cannot change the verdict: both black-box methods have failed twice,
+    # so their medians exceed the budget whatever their third runs give
+    settled = {**_comparison({"yadecal": [(True, 72), (False, 192), (True, 84)],
+                              "nelder-mead": [(False, 192)] * 2, "cma": [(False, 192)] * 2}),
+               "tests_per_line": 12}
+    assert "goal: met, whatever the 2 of 9 runs to go give" in ct.verdict(settled)
+    # yadecal's third run could still fail: then its median is censored too, and not met
+    open_ = {**_comparison({"yadecal": [(True, 72), (False, 192)],
+                            "nelder-mead": [(False, 192)] * 2, "cma": [(False, 192)] * 2}),
+             "tests_per_line": 12}
+    assert "goal: not judged yet, 3 of 9 runs to go" in ct.verdict(open_)
+    assert ct.decided_early({"yadecal": open_["runs"][:2], "cma": []}, 3,
+                            {"yadecal": 192, "cma": 192}, 12) is None
     assert len(ct.table(met).splitlines()) == 2 + 9
     assert "| 0 (28 deg, 33333 Pa) | yadecal | CONVERGED | 72 |" in ct.table(met)
