@@ -24,8 +24,9 @@ from yadecal.sim.runner import SCRIPT_FILE
 from yadecal.sim.store import RESULT_FILE, SAMPLES, TESTS, RunStore, write_json_atomic
 
 MODULES = ("benchlib", "calibration_noise", "calibrators", "common_consolidation",
-           "comparison_plot", "comparison_table", "failure_line", "lip_share", "overhead",
-           "peak_estimators", "quasistatic", "scaling", "speedup", "step_cost")
+           "comparison_plot", "comparison_report", "comparison_table", "failure_line",
+           "lip_share", "overhead", "peak_estimators", "quasistatic", "scaling", "speedup",
+           "step_cost")
 
 
 @pytest.fixture(scope="module")
@@ -244,6 +245,44 @@ def test_calibrators_resume_reads_finished_runs_and_refuses_other_settings(tmp_p
     # holds (a new machine has none): no evaluator, config or problem is touched.
     assert calibrators.run_one("cma", 0, {}, 60, None, None, tmp_path / "stores", rows,
                                args) == {"method": "cma", "tests": 8}
+
+
+def test_comparison_report_publishes_rows_finished_out_of_order(tmp_path, monkeypatch):
+    """A row finished by another process (start 2 before start 1) is in the report, the run
+    still to go is not, and nothing runs; rows of other code are refused."""
+    from benchmarks import calibrators, comparison_report
+
+    config = benchlib.ROOT / "benchmarks" / "configs" / "comparison_600.toml"
+    kept = benchlib.ROOT / "benchmarks" / "results" / "calibrators_600_240_runs" / "pilot.json"
+    argv = ["comparison_report", "--config", str(config), "--pilot", "--methods", "yadecal,cma",
+            "--resume", str(tmp_path / "stores"), "--name", "cmp", "--results-dir",
+            str(tmp_path)]
+    monkeypatch.setattr(sys, "argv", argv)
+    measured = json.loads((kept.parent.parent / "calibrators_600_240.json").read_text())
+    monkeypatch.setattr(benchlib, "machine", lambda executable: dict(measured["machine"]))
+    args, methods = calibrators.arguments()
+    problem = calibrators.problem_of(load_config(config))
+    rows = tmp_path / "cmp_runs"
+    rows.mkdir()
+    calibrators.check_settings(rows, calibrators.settings_of(
+        args, config.read_text(), methods, calibrators.start_points(problem, 3),
+        calibrators.code_sha256()))
+    (rows / "pilot.json").write_text(kept.read_text())
+    for method, start, success in (("yadecal", 0, True), ("cma", 0, False), ("cma", 2, True)):
+        (rows / method / f"start{start}").mkdir(parents=True)
+        (rows / method / f"start{start}" / "run.json").write_text(json.dumps({
+            "method": method, "start": start, "success": success, "tests": 96,
+            "budget": 192, "wall_s": 1.0, "yade_test_hours": 0.5,
+            "yade_processes": 96}))
+    comparison_report.main()
+    report = json.loads((tmp_path / "cmp.json").read_text())
+    assert [(r["method"], r["start"]) for r in report["runs"]] == [
+        ("yadecal", 0), ("cma", 0), ("cma", 2)]
+    assert report["tests_per_line"] == 12 and report["pilot"]["repeats"] == 3
+    assert not (tmp_path / "stores").exists()
+    monkeypatch.setattr(calibrators, "code_sha256", lambda: "other code")
+    with pytest.raises(SystemExit, match="code_sha256"):
+        comparison_report.main()
 
 
 def test_code_hash_follows_the_code_not_the_docs(tmp_path):
