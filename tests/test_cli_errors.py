@@ -189,9 +189,9 @@ def test_output_directory_under_a_regular_file(tmp_path, fake_engine, no_run):
     blocker.write_text("not a directory\n")
     for out in (blocker / "sub", blocker / "sub" / "deeper"):
         result = invoke("shear", TINY, "--normal-stress", "1e4", "--out", out)
-        assert result.exit_code == 1, result.output
+        assert result.exit_code == 2, result.output
         line = one_line(result.output)
-        assert f"cannot create output directory {out}" in line
+        assert f"--out: cannot use {out} as the output directory" in line
         assert blocker.read_text() == "not a directory\n"
     # --out naming the file itself is a usage mistake, caught by click before anything.
     result = invoke("shear", TINY, "--normal-stress", "1e4", "--out", blocker)
@@ -207,8 +207,8 @@ def test_output_directory_under_a_regular_file_real_process(tmp_path):
     blocker = tmp_path / "a_file"
     blocker.write_text("")
     done = yadecal("shear", TINY, "--normal-stress", "1e4", "--out", blocker / "sub")
-    assert done.returncode == 1, done
-    assert "cannot create output directory" in one_line(done.stderr)
+    assert done.returncode == 2, done
+    assert "cannot use" in one_line(done.stderr)
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root bypasses permission bits")
@@ -221,7 +221,7 @@ def test_output_directory_without_permission(tmp_path, fake_engine, no_run):
     try:
         for out in (parent / "new", parent / "existing"):
             result = invoke("shear", TINY, "--normal-stress", "1e4", "--out", out)
-            assert result.exit_code == 1, result.output
+            assert result.exit_code == 2, result.output
             assert str(out) in one_line(result.output)
     finally:
         (parent / "existing").chmod(0o755)

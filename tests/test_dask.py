@@ -18,7 +18,13 @@ from yadecal.campaign.spec import parse_campaign
 from yadecal.cli import main
 from yadecal.config import ExecutorSection
 from yadecal.line import failure_line
-from yadecal.sim.dask_executor import BackendError, DaskExecutor, job_script, make_executor
+from yadecal.sim.dask_executor import (
+    BackendError,
+    DaskExecutor,
+    check_backend,
+    job_script,
+    make_executor,
+)
 from yadecal.sim.progress import Progress
 
 distributed = pytest.importorskip("distributed")
@@ -64,8 +70,7 @@ def test_a_job_queue_without_its_submit_command_says_where_to_run(monkeypatch, t
         "kind": "slurm", "walltime": "01:00:00", "cores": 2, "memory": "4GB",
     }), "c.campaign.toml", ROOT / "campaigns")
     with pytest.raises(BackendError, match="sbatch, which is not on PATH"):
-        with make_executor(loaded.executor):
-            pass
+        check_backend(loaded.executor)
 
 
 def _work(item: int, on_start):

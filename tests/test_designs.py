@@ -170,7 +170,7 @@ def test_campaign_file_mistakes_name_the_key():
      "executor.jobqueue.kind", "'slurm', 'pbs'"),
     ({"kind": "dask", "jobqueue": {"kind": "slurm", "cores": 4, "memory": "4GB",
                                    "walltime": "one hour"}},
-     "executor.jobqueue.walltime", '"02:00:00"'),
+     "executor.jobqueue.walltime", '"HH:MM:SS"'),
     ({"kind": "dask", "jobqueue": {"kind": "slurm", "cores": 4, "memory": "4GB",
                                    "walltime": "01:00:00", "processes": 3}},
      "executor.jobqueue.processes", "divisor of cores"),

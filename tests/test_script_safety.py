@@ -293,10 +293,14 @@ def test_hostile_strings_parse_config_accepts_never_reach_the_script(benign, hos
     benign_config, benign_script, _ = benign
     data = tiny_data()
     data["shear"].update(PROCEDURES[benign_config.shear.procedure])
-    data["yade"] = {"executable": hostile}
     data["executor"] = {"kind": "dask", "address": hostile}
+    with pytest.raises(ConfigError) as caught:  # an address is parsed: host and port
+        parse_config(data, source=hostile)
+    assert caught.value.key == "executor.address"
+    del data["executor"]
+    data["yade"] = {"executable": hostile}
     config = parse_config(data, source=hostile)
-    assert config.yade.executable == hostile and config.executor.address == hostile
+    assert config.yade.executable == hostile
     script = render_shear_script(config, 2e4, 1)
     assert script == benign_script
     for mode in ("test", "prepare"):
@@ -304,7 +308,8 @@ def test_hostile_strings_parse_config_accepts_never_reach_the_script(benign, hos
 
 
 def test_strings_allowed_in_config_are_either_unrendered_or_choices():
-    """Config strings are yade.executable, executor.address (not rendered) and choices."""
+    """Config strings are yade.executable (not rendered), parsed executor values and
+    choices."""
     data = tiny_data()
     data["target"] = {"phi_deg": 30, "c_pa": 0, "phi_tol_deg": 1, "c_tol_pa": 100,
                       "strength": HOSTILE[0]}

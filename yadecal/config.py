@@ -8,8 +8,9 @@ file, key and fix.
 
 import math
 import os
-import re
 from dataclasses import dataclass, fields, is_dataclass, replace
+
+from yadecal.scheduler_values import memory_bytes, parse_address, walltime_seconds
 
 # The sections below call the schema's checks by config-private names.
 from yadecal.schema import Choice as _Choice
@@ -247,8 +248,6 @@ class CalibrationSection:
 
 
 _COUNT = _Number(1, MAX_JOBS, integer=True)  # jobs, cores, processes
-_MEMORY = re.compile(r"\d+(\.\d+)?\s*([kKMGTP]i?)?B")
-_WALLTIME = re.compile(r"(\d+-)?\d+(:\d\d){0,2}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -257,8 +256,8 @@ class JobqueueSection:
 
     kind: str = _key(_Choice(("slurm", "pbs")))
     cores: int = _key(_COUNT)  # worker threads per job, i.e. concurrent tests per job
-    memory: str = _key(_Text(_MEMORY, 'a size like "16GB" (memory per job)'))
-    walltime: str = _key(_Text(_WALLTIME, 'a time like "02:00:00"'))
+    memory: str = _key(_Text(expected='a size like "16GB" (memory per job)'))
+    walltime: str = _key(_Text(expected='a time like "02:00:00"'))
     processes: int | None = _key(_COUNT, None)  # worker processes per job; None = cores
     queue: str | None = _key(_Text(), None)
     account: str | None = _key(_Text(), None)
@@ -431,6 +430,53 @@ def _check_locus_target(config: Config) -> None:
                        f"set strength = 'peak' to match {named}")
 
 
+_SE_OF = {  # a standard error's key: the key of the value it is the error of
+    "phi_se_deg": "phi_deg", "c_se_pa": "c_pa",
+    "residual_phi_se_deg": "residual_phi_deg", "residual_c_se_pa": "residual_c_pa",
+    **{se: value for value, _, se in LOCUS_TARGET_KEYS.values()},
+}
+
+
+def _check_errors_have_values(table: object) -> None:
+    """A standard error in [target] without its value is a value forgotten. (A zero one is
+    let through: it changes nothing, and Config.to_dict writes every error, zeros too.)"""
+    if not isinstance(table, dict):
+        return
+    for se, value in _SE_OF.items():
+        if table.get(se, 0) != 0 and value not in table:
+            raise _Invalid(f"target.{se}", f"is the standard error of target.{value}, which is "
+                           f"not set: set target.{value} too (or remove this key)")
+
+
+def _check_target_consistency(target: TargetSection | None) -> None:
+    """Values of one locus that no material can give together, even within the tolerances."""
+    if target is None:
+        return
+    phi_low = target.phi_deg - target.phi_tol_deg
+    phi_high = target.phi_deg + target.phi_tol_deg
+    if target.phi_e_deg is not None and target.phi_e_deg + target.phi_e_tol_deg < phi_low:
+        raise _Invalid("target.phi_e_deg", f"{_show(target.phi_e_deg)} deg (+/- "
+                       f"{_show(target.phi_e_tol_deg)}) is below target.phi_deg "
+                       f"({_show(target.phi_deg)} +/- {_show(target.phi_tol_deg)}), but the "
+                       "effective angle through the origin is never below the locus's own "
+                       "angle when c >= 0: check both values")
+    if target.sigma_c_pa is None:
+        return
+    # The unconfined yield strength of the linearised locus: 2 c tan(45 deg + phi / 2),
+    # increasing in c and phi, so the tolerances bound it by their corners.
+    def unconfined(c: float, phi_deg: float) -> float:
+        return 2.0 * c * math.tan(math.radians(45.0 + 0.5 * min(max(phi_deg, 0.0), 89.0)))
+
+    lowest = unconfined(max(target.c_pa - target.c_tol_pa, 0.0), phi_low)
+    highest = unconfined(target.c_pa + target.c_tol_pa, phi_high)
+    wanted = (target.sigma_c_pa - target.sigma_c_tol_pa, target.sigma_c_pa + target.sigma_c_tol_pa)
+    if wanted[1] < lowest or wanted[0] > highest:
+        raise _Invalid("target.sigma_c_pa", f"{_show(target.sigma_c_pa)} Pa (+/- "
+                       f"{_show(target.sigma_c_tol_pa)}) cannot come from target.c_pa and "
+                       f"target.phi_deg within their tolerances: they give 2 c tan(45 + phi/2) "
+                       f"from {lowest:.4g} to {highest:.4g} Pa; check the three values")
+
+
 def _check_consolidation_friction(config: Config) -> None:
     shear = config.shear
     if shear.consolidate_at_preparation_friction and shear.preparation_friction_deg is None:
@@ -487,11 +533,31 @@ def _check_executor(executor: ExecutorSection, key: str) -> None:
     elif {"address", "jobs"} <= given:
         raise _Invalid(f"{key}.jobs", "the workers of the scheduler at address decide how "
                                       "many tests run at once; remove jobs")
+    _check_text_values(executor, key)
     jobqueue = executor.jobqueue
     if jobqueue is not None and jobqueue.processes and jobqueue.cores % jobqueue.processes:
         raise _Invalid(f"{key}.jobqueue.processes", f"expected a divisor of cores "
                        f"({jobqueue.cores}), got {jobqueue.processes}: each worker gets "
                        "cores / processes threads")
+
+
+def _check_text_values(executor: ExecutorSection, key: str) -> None:
+    """The values a scheduler or batch system parses, parsed here first."""
+    jobqueue = executor.jobqueue
+    checks = [("address", executor.address, parse_address)]
+    if jobqueue is not None:
+        checks += [
+            ("jobqueue.memory", jobqueue.memory, memory_bytes),
+            ("jobqueue.walltime", jobqueue.walltime,
+             lambda text: walltime_seconds(text, jobqueue.kind)),
+        ]
+    for name, value, parse in checks:
+        if value is None:
+            continue
+        try:
+            parse(value)
+        except ValueError as err:
+            raise _Invalid(f"{key}.{name}", f"expected {err}, got {_found(value)}") from None
 
 
 def parse_executor(table: object, source: str, key: str = "executor") -> ExecutorSection:
@@ -512,6 +578,24 @@ def _check_tests(config: Config) -> None:
             f"{len(shear.normal_stresses)} normal stresses x {shear.repeats} repeats = {tests} "
             f"tests, more than {MAX_TESTS}; use fewer repeats or normal stresses",
         )
+
+
+def _check_travel(config: Config) -> None:
+    """The ring must not leave the shear plane: past half the box length the sheared area is
+    less than half the plane, and the walls no longer hold the sample."""
+    shear, most = config.shear, 0.5 * config.box.length
+    if shear.displacement > most:
+        raise _Invalid("shear.displacement", f"{_show(shear.displacement)} m of travel is more "
+                       f"than half the box length ({_show(config.box.length)} m): shear at most "
+                       f"{_show(most)} m (direct shear tests stop at 10-20% of the length)")
+    if shear.procedure == "jenike" and shear.preshear_travel() + shear.displacement > most:
+        given = shear.preshear_displacement is not None
+        raise _Invalid("shear.preshear_displacement" if given else "shear.displacement",
+                       f"the pre-shear "
+                       f"({_show(shear.preshear_travel())} m) and the shear to failure "
+                       f"({_show(shear.displacement)} m) travel more than half the box length "
+                       f"({_show(config.box.length)} m) together: shorten them to "
+                       f"{_show(most)} m in all")
 
 
 def _check_geometry(config: Config) -> None:
@@ -585,12 +669,15 @@ def parse_config(data: dict, source: str) -> Config:
                 raise _Invalid(name, f"missing required section [{name}]")
             else:
                 sections[name] = None if name in _ABSENT_IS_NONE else cls()
+        _check_errors_have_values(data.get("target"))
         config = Config(source=source, **sections)
+        _check_target_consistency(config.target)
         _check_calibration(config)
         _check_tests(config)
         _check_executor(config.executor, "executor")
         _check_consolidation_friction(config)
         _check_procedure(config)
+        _check_travel(config)
         _check_geometry(config)
     except _Invalid as err:
         raise ConfigError(source, err.key, err.message) from None

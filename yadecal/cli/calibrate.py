@@ -15,6 +15,7 @@ from yadecal.calibration.run import problem_of, run_calibration, run_pilot
 from yadecal.cli.common import (
     InputError,
     check_engine,
+    check_executor,
     config_argument,
     executor_settings,
     jobs_option,
@@ -61,10 +62,11 @@ def calibrate(config: Path, out: Path, jobs, plan: bool):
         )
     settings = executor_settings(loaded.executor, jobs, str(config))
     check_engine(loaded)
-    warning = astm_warning(loaded)
-    if warning:
-        click.echo(warning, err=True)
+    check_executor(settings, str(config))
     with output_directory(out), run_on(settings, str(config)) as executor:
+        warning = astm_warning(loaded)
+        if warning:
+            click.echo(warning, err=True)
         try:
             if plan:
                 pilot = run_pilot(loaded, out, executor, executor.jobs, _log)

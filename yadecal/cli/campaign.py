@@ -12,6 +12,8 @@ from yadecal.campaign.spec import Campaign, describe, load_campaign
 from yadecal.cli.common import (
     InputError,
     check_engine,
+    check_executor,
+    check_regular_file,
     executor_settings,
     jobs_option,
     out_option,
@@ -19,14 +21,15 @@ from yadecal.cli.common import (
     run_on,
 )
 from yadecal.config import ConfigError
-from yadecal.sim.dask_executor import BackendError, job_script
+from yadecal.sim.dask_executor import BackendError, check_backend, job_script
 from yadecal.sim.engine import find_engine
 from yadecal.sim.progress import Progress
 from yadecal.sim.store import RunStore
 
 
 @click.command()
-@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path),
+                callback=check_regular_file)
 @out_option("yadecal-campaign")
 @jobs_option
 @click.option("--dry-run", is_flag=True,
@@ -51,6 +54,9 @@ def campaign(file: Path, out: Path, jobs, dry_run: bool):
     settings = executor_settings(loaded.executor, jobs, str(file))
     check_engine(loaded.base)
     engine = find_engine(loaded.base.yade.executable)
+    batch_script = _batch_script(loaded, settings) if dry_run else None
+    if not dry_run:
+        check_executor(settings, str(file))
     with output_directory(out):
         store = RunStore(out / "runs")
         planned = plan(loaded, engine)
@@ -58,7 +64,7 @@ def campaign(file: Path, out: Path, jobs, dry_run: bool):
         click.echo(f"{count.n_points} design points, {count.n_tests} YADE tests, "
                    f"{count.n_finished} already in the store")
         if dry_run:
-            _dry_run(loaded, planned, out, settings)
+            _dry_run(planned, out, batch_script)
             return
         write_plan(out / PLAN_FILE, loaded, planned)
         name = file.name.removesuffix(".toml").removesuffix(".campaign")
@@ -85,15 +91,29 @@ def campaign(file: Path, out: Path, jobs, dry_run: bool):
         raise click.ClickException("no failure line could be fitted at any point")
 
 
-def _dry_run(loaded: Campaign, planned, out: Path, settings) -> None:
+def _batch_script(loaded: Campaign, settings) -> str | None:
+    """The batch job script a dry run writes, built before anything is written: building it
+    is dask-jobqueue's own check of the [executor.jobqueue] values."""
+    if settings.jobqueue is None:
+        return None
+    try:
+        check_backend(settings)
+    except BackendError as err:  # a dry run is for review, often away from the cluster
+        click.echo(f"warning: {loaded.source}: {err}", err=True)
+    try:
+        return job_script(settings.jobqueue)
+    except BackendError as err:
+        raise InputError(f"{loaded.source}: {err}") from None
+    except (TypeError, ValueError) as err:
+        raise InputError(f"{loaded.source}: executor.jobqueue: dask-jobqueue cannot write a "
+                         f"job script from these values: {err}") from None
+
+
+def _dry_run(planned, out: Path, batch_script: str | None) -> None:
     directory = out / "dry-run"
     scripts = write_scripts(planned, directory)
     click.echo(f"{len(scripts)} scripts in {directory}")
-    if settings.jobqueue is not None:
-        try:
-            text = job_script(settings.jobqueue)
-        except BackendError as err:
-            raise click.ClickException(f"{loaded.source}: {err}") from None
-        (directory / "job_script.sh").write_text(text)
+    if batch_script is not None:
+        (directory / "job_script.sh").write_text(batch_script)
         click.echo(f"batch job script in {directory / 'job_script.sh'}")
     click.echo("dry run: nothing ran")

@@ -3,17 +3,19 @@ its lock."""
 
 from __future__ import annotations
 
+import errno
 import math
 import os
+import stat
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import replace
 from pathlib import Path
 
 import click
 
 from yadecal.config import MAX_JOBS, MAX_SEED, Config, ConfigError, ExecutorSection, load_config
-from yadecal.sim.dask_executor import BackendError, make_executor
+from yadecal.sim.dask_executor import BackendError, SubmissionError, check_backend, make_executor
 from yadecal.sim.engine import EngineError, find_engine
 from yadecal.sim.executors import Executor
 from yadecal.sim.store import file_lock
@@ -29,15 +31,18 @@ _NAME_MAX = 255  # bytes of one path component on Linux file systems
 _PATH_MAX = 4095  # bytes of a whole path the kernel accepts
 
 
-def check_path(ctx, param, value: Path) -> Path:
-    """A name the file system refuses is a mistake in the input, caught before anything."""
+def check_path(ctx, param, value: str) -> Path:
+    """A name the file system refuses is a mistake in the input, caught before anything.
+    (Taken as text: pathlib would read an empty name as the working directory.)"""
+    if value == "":
+        raise click.BadParameter("expected a directory name, got an empty one", ctx, param)
     path = os.fsencode(value)
     longest = max(map(len, path.split(b"/")))
     if len(path) > _PATH_MAX or longest > _NAME_MAX:
         raise click.BadParameter(
             f"expected a path of at most {_PATH_MAX} bytes with names of at most {_NAME_MAX} "
             f"between slashes, got {len(path)} bytes, the longest name {longest}", ctx, param)
-    return value
+    return Path(value)
 
 
 def _check_finite(ctx, param, value: float | None) -> float | None:
@@ -46,13 +51,26 @@ def _check_finite(ctx, param, value: float | None) -> float | None:
     return value
 
 
+def check_regular_file(ctx, param, value: Path) -> Path:
+    """CONFIG is read whole before anything: a FIFO or a device would block or never end."""
+    try:
+        mode = value.stat().st_mode
+    except OSError:
+        return value  # reading it names the file and the reason, in the config's own words
+    if not stat.S_ISREG(mode):
+        raise click.BadParameter(f"{value} is not a regular file; give the path of a TOML file",
+                                 ctx, param)
+    return value
+
+
 def config_argument(function):
-    return click.argument("config", type=click.Path(dir_okay=False, path_type=Path))(function)
+    return click.argument("config", type=click.Path(dir_okay=False, path_type=Path),
+                          callback=check_regular_file)(function)
 
 
 def out_option(default: str):
     return click.option(
-        "--out", "out", type=click.Path(file_okay=False, path_type=Path), default=default,
+        "--out", "out", type=click.Path(file_okay=False), default=default,
         show_default=True, callback=check_path,
         help="Output directory (created; holds the run store too).",
     )
@@ -87,6 +105,18 @@ def read_config(path: Path) -> Config:
         raise InputError(str(err)) from None
 
 
+def check_normal_stress(config: Config, normal_stress: float | None) -> None:
+    """--normal-stress of a Jenike config: its tests shear to failure below the pre-shear."""
+    shear = config.shear
+    if normal_stress is None or shear.procedure != "jenike":
+        return
+    if normal_stress >= shear.preshear_normal_stress:
+        raise InputError(f"--normal-stress: {normal_stress:g} Pa is not below "
+                         f"shear.preshear_normal_stress ({shear.preshear_normal_stress:g} Pa) "
+                         f"of {config.source}: the Jenike procedure shears to failure below "
+                         "its pre-shear; give a lower normal stress")
+
+
 def executor_settings(settings: ExecutorSection, jobs: int | None, source: str
                       ) -> ExecutorSection:
     """The [executor] of the file `source`, with --jobs (if given) in place of its jobs."""
@@ -99,13 +129,25 @@ def executor_settings(settings: ExecutorSection, jobs: int | None, source: str
     return replace(settings, jobs=jobs)
 
 
+def check_executor(settings: ExecutorSection, source: str) -> None:
+    """What this machine can tell of the executor before anything is written; a backend
+    that cannot work here is a mistake in the input (exit 2)."""
+    try:
+        check_backend(settings)
+    except BackendError as err:
+        raise InputError(f"{source}: {err}") from None
+
+
 @contextmanager
 def run_on(settings: ExecutorSection, source: str) -> Iterator[Executor]:
-    """The executor of the settings (local pool or Dask), closed on exit; a Dask backend that
-    is missing or unreachable is one line naming the file."""
+    """The executor of the settings (local pool or Dask), closed on exit. A batch system
+    that refuses the first worker job is a mistake in the input (exit 2); a backend that is
+    unreachable is one line naming the file (exit 1)."""
     try:
         with make_executor(settings) as executor:
             yield executor
+    except SubmissionError as err:
+        raise InputError(f"{source}: {err}") from None
     except BackendError as err:
         raise click.ClickException(f"{source}: {err}") from None
 
@@ -119,16 +161,50 @@ def check_engine(config: Config) -> None:
 
 @contextmanager
 def output_directory(out: Path) -> Iterator[Path]:
-    """Create the directory and hold its lock: a second yadecal on it stops with a message."""
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise click.ClickException(f"cannot create output directory {out}: {err}") from None
-    if not os.access(out, os.W_OK):
-        raise click.ClickException(f"output directory {out} is not writable")
-    with file_lock(out / ".yadecal.lock", blocking=False) as acquired:
+    """Create the directory and hold its lock: a second yadecal on it stops with a message.
+
+    Whatever the file system's reason for refusing the path (a file in the way, a symlink
+    loop, no permission, an immutable directory, a FIFO), it is a mistake in the input:
+    exit 2 with one line. A mistake found later, before any test (a batch system refusing
+    its first job), removes what this command created."""
+    created = _missing_ancestors(out)
+    with ExitStack() as stack:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            if not out.is_dir():  # a link to a FIFO or a device passes mkdir(exist_ok=True)
+                raise NotADirectoryError(errno.ENOTDIR, "not a directory")
+            acquired = stack.enter_context(file_lock(out / ".yadecal.lock", blocking=False))
+        except OSError as err:
+            _remove(created)
+            reason = err.strerror or str(err)
+            if out.is_symlink() and not out.exists():
+                reason = "a symbolic link that leads nowhere (dangling, or a loop)"
+            raise InputError(f"--out: cannot use {out} as the output directory: {reason}; "
+                             "choose a directory that can be created and written") from None
         if not acquired:
             raise click.ClickException(
                 f"another yadecal process is using {out}; wait for it or choose another --out"
             )
-        yield out
+        try:
+            yield out
+        except InputError:
+            (out / ".yadecal.lock").unlink(missing_ok=True)
+            _remove(created)
+            raise
+
+
+def _missing_ancestors(path: Path) -> list[Path]:
+    """The directories that creating `path` would create, deepest first."""
+    missing = []
+    while not os.path.lexists(path) and path != path.parent:
+        missing.append(path)
+        path = path.parent
+    return missing
+
+
+def _remove(created: list[Path]) -> None:
+    for directory in created:  # deepest first; a directory something else filled stays
+        try:
+            directory.rmdir()
+        except OSError:
+            return

@@ -10,6 +10,8 @@ import click
 
 from yadecal.cli.common import (
     check_engine,
+    check_executor,
+    check_normal_stress,
     config_argument,
     executor_settings,
     jobs_option,
@@ -53,6 +55,7 @@ def shear(config: Path, normal_stress, seed, out: Path, jobs, own_samples: bool)
     Finished tests are kept in DIR/runs and never run twice.
     """
     loaded = read_config(config)
+    check_normal_stress(loaded, normal_stress)
     if own_samples and loaded.shear.procedure == "jenike":
         raise click.UsageError(
             f"{config}: shear.procedure = \"jenike\" continues one shared sample and "
@@ -60,6 +63,7 @@ def shear(config: Path, normal_stress, seed, out: Path, jobs, own_samples: bool)
         )
     settings = executor_settings(loaded.executor, jobs, str(config))
     check_engine(loaded)
+    check_executor(settings, str(config))
     with output_directory(out), run_on(settings, str(config)) as executor:
         store = RunStore(out / "runs")
         if normal_stress is not None:

@@ -79,7 +79,7 @@ def survey(directory: Path) -> tuple[list[TestState], bool]:
 
 
 @click.command()
-@click.argument("directory", type=click.Path(file_okay=False, path_type=Path),
+@click.argument("directory", type=click.Path(file_okay=False),
                 callback=check_path)
 def status(directory: Path):
     """Count the finished, failed, running and pending tests of DIRECTORY.

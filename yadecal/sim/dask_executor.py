@@ -9,11 +9,15 @@ Dask is an optional extra (`pip install 'yadecal[dask]'`), imported only when us
 
 from __future__ import annotations
 
+import asyncio
+import os
 import shutil
+import socket
 import threading
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
 from yadecal.config import ExecutorSection, JobqueueSection
 from yadecal.sim.engine import kill_all
@@ -88,15 +92,103 @@ def make_executor(settings: ExecutorSection) -> Iterator[Executor]:
         return
     jobqueue = settings.jobqueue
     cluster_class = _cluster_class(jobqueue.kind)
-    submit = cluster_class.job_cls.submit_command
-    if shutil.which(submit) is None:  # else the jobs fail in the background and nothing runs
-        raise BackendError(f"executor.jobqueue.kind {jobqueue.kind!r} submits jobs with "
-                           f"{submit}, which is not on PATH; run the campaign on a login node "
-                           f"of the cluster")
-    with cluster_class(**job_kwargs(jobqueue)) as cluster:
+    submissions = _Submissions()
+    job_class = submissions.reporting(cluster_class.job_cls)
+    with cluster_class(job_cls=job_class, **job_kwargs(jobqueue)) as cluster:
         cluster.scale(settings.jobs or jobqueue.workers_per_job)
+        submissions.wait_for_first(jobqueue.kind)
         with distributed.Client(cluster) as client:
             yield DaskExecutor(client)
+
+
+class SubmissionError(BackendError):
+    """The batch system refused a worker job: the settings are wrong for this queue."""
+
+
+SUBMISSION_TIMEOUT_S = 120.0  # a submit command that has not answered by then is stuck
+
+
+class _Submissions:
+    """What became of the worker jobs' submissions. dask-jobqueue submits in the background
+    and only logs a refusal, so without this a refused job leaves the command waiting for
+    workers that never come."""
+
+    def __init__(self) -> None:
+        self.answered = threading.Event()
+        self.accepted = 0
+        self.refusal: Exception | None = None
+        self.refused: list = []
+
+    def reporting(self, job_class):
+        """A subclass of the job class that reports its submission's outcome here. Refusals
+        before the first accepted job are kept for the command (which stops with one line)
+        rather than logged as tracebacks; after it, they go to Dask as before."""
+        from distributed.core import Status
+
+        submissions = self
+
+        class ReportingJob(job_class):
+            async def start(self):
+                try:
+                    await super().start()
+                except Exception as err:
+                    if submissions.accepted:
+                        self.status = Status.failed  # else closing the cluster fails on it
+                        raise
+                    # Dask asserts that a started job runs; it holds nothing (no job id),
+                    # and the command, told below, closes it with the cluster.
+                    self.status = Status.running
+                    submissions.refusal = submissions.refusal or err
+                    submissions.refused.append(self)
+                else:
+                    submissions.accepted += 1
+                # Told once this step of the loop is over, after Dask's own checks of the job.
+                asyncio.get_running_loop().call_soon(submissions.answered.set)
+
+            async def close(self):
+                await super().close()
+                if self in submissions.refused:  # Dask's close checks every job's status
+                    self.status = Status.closed
+
+        return ReportingJob
+
+    def wait_for_first(self, kind: str) -> None:
+        if not self.answered.wait(SUBMISSION_TIMEOUT_S):
+            raise BackendError(f"the {kind} submit command did not answer within "
+                               f"{SUBMISSION_TIMEOUT_S:.0f} s; check the queue (sinfo, qstat)")
+        if self.refusal is not None:
+            text = str(self.refusal)  # dask-jobqueue's: the command, its stdout, its stderr
+            reason = " ".join(text.rpartition("stderr:")[2].split()) or " ".join(text.split())
+            raise SubmissionError(f"the {kind} queue refused the first worker job: {reason}")
+
+
+def check_backend(settings: ExecutorSection) -> None:
+    """What can be checked of a Dask backend on this machine before anything is written:
+    the extra is installed, the batch system's submit command is on PATH, the network
+    interface exists and the job log directory can be created."""
+    if settings.kind == "local":
+        return
+    _distributed()
+    jobqueue = settings.jobqueue
+    if jobqueue is None:
+        return
+    submit = _cluster_class(jobqueue.kind).job_cls.submit_command
+    if shutil.which(submit) is None:  # else the jobs fail in the background and nothing runs
+        raise BackendError(f"executor.jobqueue.kind {jobqueue.kind!r} submits jobs with "
+                           f"{submit}, which is not on PATH; run the command on a login "
+                           f"node of the cluster")
+    if jobqueue.interface is not None:
+        names = [name for _, name in socket.if_nameindex()]
+        if jobqueue.interface not in names:
+            raise BackendError(f"executor.jobqueue.interface {jobqueue.interface!r} is not a "
+                               f"network interface of this machine ({', '.join(names)})")
+    if jobqueue.log_directory is not None:
+        existing = Path(jobqueue.log_directory).absolute()
+        while not existing.exists():
+            existing = existing.parent
+        if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+            raise BackendError(f"executor.jobqueue.log_directory {jobqueue.log_directory!r} "
+                               f"cannot be created: {existing} is not a writable directory")
 
 
 def _remote(work, item, topic: str, index: int):
