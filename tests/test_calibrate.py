@@ -294,7 +294,7 @@ def test_blocked_at_the_friction_max_names_rolling_resistance_as_the_way_on():
     outcome = calibrate(problem, AnalyticShearDouble())
     assert outcome.status is Status.BLOCKED, outcome.message
     assert "friction_deg is at its max 50.0; the target phi needs more" in outcome.message
-    assert "add rolling resistance, [calibration.parameters.rolling_eta]" in outcome.message
+    assert "add rolling resistance, material.rolling_eta, to the parameters" in outcome.message
 
 
 def test_blocked_when_target_is_unreachable_inside_the_bounds():
@@ -466,6 +466,7 @@ def test_status_exit_codes_and_cohesion_group():
         "NOISE_FLOOR": 3,
         "BUDGET": 4,
         "BLOCKED": 5,
+        "UNREACHABLE": 6,
     }
     assert COHESION_PARAMETERS == {"normal_cohesion", "shear_cohesion", "cohesion"}
 

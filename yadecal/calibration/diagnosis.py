@@ -64,13 +64,34 @@ def blocked(target: Target, parameters: tuple[Parameter, ...], rows, active, jac
     )
 
 
+# The material parameters that move a target value, in the order to try them (design.md
+# section 6): past about 30 deg particle friction barely moves phi, rolling resistance does;
+# bonds give cohesion. The residual line, its bonds broken, answers to the same ones.
+MOVERS = {
+    ("phi", "more"): ("rolling_eta", "friction_deg"),
+    ("phi", "less"): ("friction_deg",),
+    ("c", "more"): ("cohesion",),
+    ("c", "less"): ("cohesion",),
+}
+_WORDS = {"rolling_eta": "rolling resistance", "friction_deg": "particle friction",
+          "cohesion": "bond cohesion"}
+_COHESIONS = ("cohesion", "normal_cohesion", "shear_cohesion")
+
+
+def parameter_to_add(macro: str, word: str, names: list[str]) -> str:
+    """Advice naming the material parameter, not among `names`, that moves `macro` the way
+    the target needs ("more" or "less"); '' when every such parameter is already there."""
+    movers = MOVERS.get((macro.removeprefix("residual "), word), ())
+    present = set(names) | (set(_COHESIONS) if set(_COHESIONS) & set(names) else set())
+    for name in movers:
+        if name not in present:
+            larger = "larger" if word == "more" else "smaller"
+            return (f"add {_WORDS[name]}, material.{name}, to the parameters "
+                    f"([calibration.parameters.{name}]) to reach a {larger} {macro}")
+    return ""
+
+
 def _beyond_friction(names: list[str], macro: str, word: str, items: list[str]) -> str:
-    """Past about 30 deg particle friction barely moves phi (design.md, section 6): say
-    which parameter can give a larger phi when friction at its max cannot."""
-    if (macro, word) != ("phi", "more") or not any(
-            item.startswith("friction_deg is at its max") for item in items):
-        return ""
-    if "rolling_eta" in names:
-        return ""
-    return (" (spheres with friction alone saturate: add rolling resistance, "
-            "[calibration.parameters.rolling_eta], to reach a larger phi)")
+    """When a bound holds the error up, the parameter that can move the value further."""
+    advice = parameter_to_add(macro, word, names)
+    return f" ({advice})" if advice else ""

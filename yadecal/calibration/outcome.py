@@ -37,6 +37,8 @@ class Status(enum.Enum):
         "{kind} batch needs {need} more",
     )
     BLOCKED = (5, "blocked: {detail}")
+    # Only from `calibrate --plan`: the bounds cannot give the target (calibration.reach).
+    UNREACHABLE = (6, "unreachable: {detail}")
 
     def __init__(self, exit_code: int, template: str):
         self.exit_code = exit_code

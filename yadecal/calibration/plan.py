@@ -56,7 +56,7 @@ class Plan:
             f"deg, {problem.target.c_tol_pa / 2:g} Pa): about {self.tests_for_tolerance} tests "
             f"near the final point ({math.ceil(self.tests_for_tolerance / per_line)} lines)",
             f"expected: about {self.expected_tests} shear tests, " + (
-                f"{self.seconds_per_test:.0f} s each, {_duration(self.expected_wall_s)} at "
+                f"{self.seconds_per_test:.0f} s each, {duration(self.expected_wall_s)} at "
                 f"{self.jobs} parallel jobs" if math.isfinite(self.seconds_per_test)
                 else "wall time unknown (the pilot's tests carry no times)"
             ),
@@ -64,7 +64,7 @@ class Plan:
         ]
 
 
-def _duration(seconds: float) -> str:
+def duration(seconds: float) -> str:
     hours, rest = divmod(int(round(seconds)), 3600)
     return f"{hours} h {rest // 60} min" if hours else f"{rest // 60} min {rest % 60} s"
 

@@ -22,9 +22,10 @@ from yadecal.calibration.calibrator import (
     measure_lines,
 )
 from yadecal.calibration.journal import Journal
-from yadecal.calibration.plan import PILOT_LINES, Plan, make_plan
+from yadecal.calibration.plan import PILOT_LINES, Plan, duration, make_plan
 from yadecal.calibration.plots import plot_convergence
 from yadecal.calibration.problem import LocusTarget, point_key
+from yadecal.calibration.reach import BoundLine, Reach, bound_points, estimate_reach
 from yadecal.config import Config
 from yadecal.line.failure_line import LineRun, design, fit_records, write_outputs
 from yadecal.sim.engine import find_engine
@@ -221,6 +222,32 @@ def run_pilot(config: Config, out: Path, executor: Executor, jobs: int, log) -> 
         evaluator, journal, [start] * PILOT_LINES, list(range(PILOT_LINES)), log
     )
     return make_plan(problem, pilot, jobs)
+
+
+def run_reach(config: Config, out: Path, executor: Executor, plan: Plan, log, announce
+              ) -> Reach:
+    """After the pilot: one line at each bound of each parameter, journaled like the pilot's
+    (a second --plan replays them), and the range they give. `announce` gets the cost first."""
+    version = find_engine(config.yade.executable).version
+    journal = Journal(out / "journal.jsonl", journal_fingerprint(config, version))
+    evaluator = YadeEvaluator(config, RunStore(out / "runs"), executor)
+    problem = problem_of(config)
+    bounds = bound_points(problem)
+    tests = len(bounds) * problem.tests_per_line
+    cost = (f", about {duration(tests * plan.seconds_per_test / plan.jobs)} at {plan.jobs} "
+            "parallel jobs" if math.isfinite(plan.seconds_per_test) else "")
+    announce(f"reach: {len(bounds)} lines ({tests} shear tests) at the bounds of the "
+             f"parameters{cost}")
+    start = {p.name: float(p.start) for p in problem.parameters}
+    pilot = measure_lines(evaluator, journal, [start] * PILOT_LINES, list(range(PILOT_LINES)),
+                          log)
+    measured = measure_lines(evaluator, journal, [point for _, _, point in bounds],
+                             [0] * len(bounds), log)
+    reach = estimate_reach(problem, pilot, [
+        BoundLine(parameter, side, measurement)
+        for (parameter, side, _), measurement in zip(bounds, measured, strict=True)])
+    write_json_atomic(out / "reach.json", json_safe(reach.to_dict()))
+    return reach
 
 
 def write_report(config: Config, outcome: Outcome, evaluator: YadeEvaluator, out: Path) -> None:

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import click
 
-from yadecal.calibration.calibrator import CalibrationError, Outcome
+from yadecal.calibration.calibrator import CalibrationError, Outcome, Status
 from yadecal.calibration.journal import JournalMismatch
 from yadecal.calibration.plan import PlanError
-from yadecal.calibration.run import problem_of, run_calibration, run_pilot
+from yadecal.calibration.run import problem_of, run_calibration, run_pilot, run_reach
 from yadecal.cli.common import (
     InputError,
     check_engine,
@@ -34,8 +34,10 @@ from yadecal.config import astm_warning
 @click.option(
     "--plan", is_flag=True,
     help="Run a pilot (2 lines of new seeds at the start point), print the noise per test, "
-    "the tests the tolerances need and the expected wall time, and stop; a calibration "
-    "into the same --out reuses the pilot's tests.",
+    "the tests the tolerances need and the expected wall time; then one line at each bound "
+    "of each parameter (its cost printed first) for the range of phi and c the bounds "
+    "reach, exit 6 with 'unreachable: ...' and the parameter to add when the target is "
+    "beyond it; and stop. A calibration into the same --out reuses all these tests.",
 )
 def calibrate(config: Path, out: Path, jobs, plan: bool):
     """Calibrate the [calibration.parameters] of CONFIG until its failure line hits [target].
@@ -52,7 +54,8 @@ def calibrate(config: Path, out: Path, jobs, plan: bool):
     calibration.max_simulations) is refused with exit status 2.
 
     Exit status: 0 converged, 3 stopped at the noise floor of the failure line,
-    4 budget (calibration.max_simulations) spent, 5 blocked by a bound; 1 error, 2 bad input.
+    4 budget (calibration.max_simulations) spent, 5 blocked by a bound, 6 (--plan) the
+    target is out of reach of the parameter bounds; 1 error, 2 bad input.
     """
     loaded = read_config(config)
     if loaded.calibration is None:
@@ -72,6 +75,13 @@ def calibrate(config: Path, out: Path, jobs, plan: bool):
                 pilot = run_pilot(loaded, out, executor, executor.jobs, _log)
                 for line in pilot.describe(problem_of(loaded)):
                     click.echo(line)
+                reach = run_reach(loaded, out, executor, pilot, _log, click.echo)
+                for line in reach.describe():
+                    click.echo(line)
+                for sentence in reach.unreachable:
+                    click.echo(Status.UNREACHABLE.format_message(detail=sentence))
+                if reach.unreachable:
+                    sys.exit(Status.UNREACHABLE.exit_code)
                 return
             outcome, failures = run_calibration(loaded, out, executor, _log)
         except (CalibrationError, PlanError) as err:

@@ -1,0 +1,82 @@
+"""The reach of the parameter bounds (calibration/reach.py) on lines with a known response,
+no YADE: a target beyond it is named with the parameter to add, one inside it is not."""
+
+from __future__ import annotations
+
+import pytest
+
+from yadecal.calibration.evidence import Measurement
+from yadecal.calibration.problem import Parameter, Problem, Target
+from yadecal.calibration.reach import BoundLine, bound_points, estimate_reach
+
+STRESSES = (10e3, 20e3, 30e3)
+
+
+def line(phi_deg: float, c_pa: float, wobble: float = 50.0) -> Measurement:
+    """A line of tests on tau = tan(phi) sigma + c, with a small alternating scatter."""
+    import math
+
+    slope = math.tan(math.radians(phi_deg))
+    tests = tuple({"status": "ok", "normal_stress_pa": s,
+                   "peak_shear_stress_pa": slope * s + c_pa + wobble * (-1) ** i}
+                  for i, s in enumerate(STRESSES * 2))
+    return Measurement(phi_deg, c_pa, 0.0, 0.0, len(tests), tests)
+
+
+def problem(phi_deg: float, c_pa: float, *parameters: Parameter) -> Problem:
+    return Problem(parameters=parameters, target=Target(phi_deg, c_pa, 1.0, 500.0),
+                   tests_per_line=len(STRESSES) * 2)
+
+
+FRICTION = Parameter("friction_deg", 25.0, 10.0, 45.0)
+COHESION = Parameter("cohesion", 1e5, 0.0, 1e6)
+# A saturating response: phi 20 / 30 / 34 deg at friction 10 / 25 / 45 deg; c from bonds.
+RESPONSE = {("friction_deg", "min"): (20.0, 2000.0), ("friction_deg", "max"): (34.0, 2000.0),
+            ("cohesion", "min"): (29.0, 200.0), ("cohesion", "max"): (31.0, 9000.0)}
+
+
+def reach_of(target_phi: float, target_c: float, *parameters: Parameter):
+    posed = problem(target_phi, target_c, *parameters)
+    bounds = [BoundLine(parameter, side, line(*RESPONSE[(parameter.name, side)]))
+              for parameter, side, _ in bound_points(posed)]
+    return estimate_reach(posed, [line(30.0, 2000.0), line(30.0, 2000.0)], bounds)
+
+
+def test_the_range_adds_the_effects_of_every_bound():
+    reach = reach_of(30.0, 2000.0, FRICTION, COHESION)
+    phi, c = reach.values
+    assert phi.low == pytest.approx(20.0 - 1.0, abs=0.05)  # friction down, cohesion down
+    assert phi.high == pytest.approx(34.0 + 1.0, abs=0.05)
+    assert c.low == pytest.approx(200.0, abs=5) and c.high == pytest.approx(9000.0, abs=5)
+    assert reach.unreachable == ()
+    assert (reach.lines, reach.tests) == (4, 24)
+    assert phi.high_by == ("friction_deg up to 45", "cohesion up to 1e+06")
+
+
+def test_a_phi_above_the_reach_of_friction_names_rolling_resistance():
+    (sentence,) = reach_of(60.0, 2000.0, FRICTION).unreachable
+    assert sentence.startswith("phi 60.0 deg is above what friction_deg up to 45 gives")
+    assert "about 34.0 deg" in sentence
+    assert "material.rolling_eta" in sentence and "[calibration.parameters.rolling_eta]" in sentence
+
+
+def test_a_cohesion_beyond_friction_alone_names_bond_cohesion():
+    (sentence,) = reach_of(30.0, 50e3, FRICTION).unreachable
+    assert sentence.startswith("c 5e+04 Pa is above what friction_deg")
+    assert "material.cohesion" in sentence
+
+
+def test_with_every_mover_present_the_advice_is_to_widen_or_check():
+    (sentence,) = reach_of(30.0, 50e3, FRICTION, COHESION).unreachable
+    assert "widen the bounds of cohesion" in sentence
+
+
+def test_a_target_within_its_tolerance_of_the_range_is_reachable():
+    # 35.5 - 1 deg of tolerance is within the range's upper end and its noise.
+    assert reach_of(35.5, 2000.0, FRICTION, COHESION).unreachable == ()
+
+
+def test_a_bound_at_the_start_costs_no_line():
+    at_start = Parameter("friction_deg", 10.0, 10.0, 45.0)
+    points = bound_points(problem(30.0, 0.0, at_start))
+    assert [(p.name, side) for p, side, _ in points] == [("friction_deg", "max")]
