@@ -11,6 +11,8 @@ import os
 import re
 from dataclasses import dataclass, fields, is_dataclass, replace
 
+from yadecal.psd import SieveTable, TableError, read_sieve_csv
+
 # The sections below call the schema's checks by config-private names.
 from yadecal.schema import Choice as _Choice
 from yadecal.schema import ConfigError, read_toml, reading
@@ -84,12 +86,82 @@ class BoxSection:
     height: float = _key(_LENGTH)
 
 
+@dataclass(frozen=True)
+class _SieveColumn:
+    """A sieve table's column: an array of numbers, each passing `item`, a wrong one named
+    by its row."""
+
+    item: _Number
+
+    def describe(self) -> str:
+        return f"an array of at most {_MAX_SIEVE_ROWS} numbers, one per sieve"
+
+    def __call__(self, value: object, key: str) -> tuple[float, ...]:
+        if not isinstance(value, list) or len(value) > _MAX_SIEVE_ROWS:
+            shown = f"{len(value)} values" if isinstance(value, list) else _found(value)
+            raise _Invalid(key, f"expected {self.describe()}, got {shown}")
+        return tuple(self.item(item, f"{key}[{row}]") for row, item in enumerate(value))
+
+
+_MAX_SIEVE_ROWS = 1000
+_SIEVE_SIZE = _LENGTH
+_SIEVE_PASSING = _Number(0, 1)
+DEFAULT_RADIUS_REL_FUZZ = 0.3
+
+
 @dataclass(frozen=True, kw_only=True)
 class ParticlesSection:
+    """The spheres: `count` of them, sized either uniformly (radius, radius_rel_fuzz) or by a
+    lab's sieve table (psd_sizes_m with psd_passing, or psd_file), every size times
+    size_scale (coarse graining)."""
+
     count: int = _key(_Number(1, 10**7, integer=True))  # 10 million spheres: ~20 GB in YADE
-    radius: float = _key(_LENGTH)  # mean radius (m)
-    radius_rel_fuzz: float = _key(_FRACTION, 0.3)
+    radius: float | None = _key(_LENGTH, None)  # mean radius (m)
+    radius_rel_fuzz: float | None = _key(_FRACTION, None)  # with radius: 0.3 unless given
     density: float = _key(_POSITIVE)  # kg/m3
+    # sieve sizes (diameters, m, increasing) and the cumulative mass fraction passing each
+    psd_sizes_m: tuple[float, ...] | None = _key(_SieveColumn(_SIEVE_SIZE), None)
+    psd_passing: tuple[float, ...] | None = _key(_SieveColumn(_SIEVE_PASSING), None)
+    # or a CSV with the columns size_m,passing, relative to the config; once read, the table
+    # is in psd_sizes_m and psd_passing and this is None (psd_source says which file it was)
+    psd_file: str | None = _key(_Text(), None)
+    size_scale: float = _key(_Number(1, 1000), 1.0)  # multiplies every size (coarse graining)
+    psd_source: str | None = None  # not a key: the psd_file the table was read from
+
+    def sieve_table(self) -> SieveTable | None:
+        """The sieve table with size_scale applied, or None for uniform sizes."""
+        if self.psd_sizes_m is None:
+            return None
+        return SieveTable(self.psd_sizes_m, self.psd_passing).scaled(self.size_scale)
+
+    def largest_diameter(self) -> float:
+        """The largest diameter the packing can hold, m."""
+        table = self.sieve_table()
+        if table is not None:
+            return table.largest_m
+        return 2.0 * self.radius * self.size_scale * (1.0 + self.radius_rel_fuzz)
+
+    def smallest_radius(self) -> float:
+        table = self.sieve_table()
+        if table is not None:
+            return 0.5 * table.smallest_m
+        return self.radius * self.size_scale * (1.0 - self.radius_rel_fuzz)
+
+    def mean_volume(self) -> float:
+        """Mean volume of a particle by number, m3: the solid volume is count times this.
+        A table's is the one makeCloud's distributeMass generates (SieveTable)."""
+        table = self.sieve_table()
+        if table is not None:
+            return table.mean_volume_m3()
+        radius = self.radius * self.size_scale
+        return 4.0 / 3.0 * math.pi * radius**3 * (1.0 + self.radius_rel_fuzz**2)
+
+    def mean_radius(self) -> float:
+        """The radius a typical particle has, m: the mean radius of uniform sizes, and for a
+        sieve table the radius of the mean particle volume."""
+        if self.psd_sizes_m is None:
+            return self.radius * self.size_scale
+        return (3.0 * self.mean_volume() / (4.0 * math.pi)) ** (1.0 / 3.0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -333,7 +405,7 @@ def _table(section) -> dict:
     table = {}
     for f in fields(section):
         value = getattr(section, f.name)
-        if value is None:
+        if value is None or "check" not in f.metadata:  # not a key: particles.psd_source
             continue
         if f.name == "parameters":
             value = {p.name: {"start": p.start, "min": p.min, "max": p.max, "scale": p.scale}
@@ -514,23 +586,104 @@ def _check_tests(config: Config) -> None:
         )
 
 
+_TABLE_KEYS = ("psd_sizes_m", "psd_passing", "psd_file")
+
+
+def _resolve_particles(particles: ParticlesSection, source: str) -> ParticlesSection:
+    """Read psd_file into the table, check the table row by row, refuse a table given with
+    a radius, and give a radius its default fuzz."""
+    given = [name for name in _TABLE_KEYS if getattr(particles, name) is not None]
+    if particles.psd_file is not None:
+        if len(given) > 1:
+            raise _Invalid("particles.psd_file", "a sieve table comes from psd_file or from "
+                           "psd_sizes_m with psd_passing, not both: remove one")
+        sizes, passing = _read_psd_file(particles, source)
+        particles = replace(particles, psd_file=None, psd_sizes_m=sizes, psd_passing=passing,
+                            psd_source=particles.psd_file)
+    elif len(given) == 1:
+        other = "psd_passing" if given[0] == "psd_sizes_m" else "psd_sizes_m"
+        raise _Invalid(f"particles.{other}", f"missing: particles.{given[0]} is one column of "
+                       "a sieve table; give psd_sizes_m and psd_passing together")
+    if not given:
+        if particles.radius is None:
+            raise _Invalid("particles.radius", "missing: give radius (mean radius, m) or a "
+                           "sieve table (psd_sizes_m with psd_passing, or psd_file)")
+        if particles.radius_rel_fuzz is None:
+            particles = replace(particles, radius_rel_fuzz=DEFAULT_RADIUS_REL_FUZZ)
+        return particles
+    for name in ("radius", "radius_rel_fuzz"):
+        if getattr(particles, name) is not None:
+            raise _Invalid(f"particles.{name}", "the sieve table sizes the particles: remove "
+                           f"{name} (or the table)")
+    try:
+        SieveTable(particles.psd_sizes_m, particles.psd_passing)
+    except TableError as err:
+        raise _Invalid(*_row(particles, err.row, err.column, err.message)) from None
+    return particles
+
+
+def _read_psd_file(particles: ParticlesSection, source: str):
+    """The table of psd_file, a path relative to the config; every value checked."""
+    name = particles.psd_file
+    path = os.path.join(os.path.dirname(source), name)
+    try:
+        with open(path, encoding="utf-8") as file:
+            sizes, passing = read_sieve_csv(file.read())
+    except OSError as err:
+        raise _Invalid("particles.psd_file", f"cannot read {name} ({path}): "
+                       f"{err.strerror or err}; the path is relative to the config") from None
+    except UnicodeDecodeError:
+        raise _Invalid("particles.psd_file", f"{name}: not a text file; expected a CSV with "
+                       "the columns size_m,passing") from None
+    except TableError as err:
+        raise _Invalid("particles.psd_file", f"{name}: line {err.row + 2}: {err.message}"
+                       ) from None
+    for row, values in enumerate(zip(sizes, passing, strict=True)):
+        for check, value in zip((_SIEVE_SIZE, _SIEVE_PASSING), values, strict=True):
+            try:
+                check(value, "")
+            except _Invalid as err:
+                raise _Invalid("particles.psd_file", f"{name}: line {row + 2}: {err.message}"
+                               ) from None
+    return sizes, passing
+
+
+def _row(particles: ParticlesSection, row: int, column: str, message: str) -> tuple[str, str]:
+    """The key and message naming one row of the sieve table, in the file it came from."""
+    if particles.psd_source is not None:
+        return "particles.psd_file", f"{particles.psd_source}: line {row + 2}: {message}"
+    name = "psd_sizes_m" if column == "size" else "psd_passing"
+    return f"particles.{name}[{row}]", message
+
+
 def _check_geometry(config: Config) -> None:
     box, particles = config.box, config.particles
-    diameter = 2 * particles.radius * (1 + particles.radius_rel_fuzz)
+    diameter = particles.largest_diameter()
     limits = {
         f"1/{_MIN_SIDES_PER_DIAMETER} of the shorter side": min(box.length, box.width)
         / _MIN_SIDES_PER_DIAMETER,
         f"1/{_MIN_HEIGHT_PER_DIAMETER} of the height": box.height / _MIN_HEIGHT_PER_DIAMETER,
     }
+    table = particles.sieve_table()
     for name, limit in limits.items():
-        if diameter > limit:
+        if diameter <= limit:
+            continue
+        if table is None:
             raise _Invalid(
                 "particles.radius",
                 f"radius too large for the box: largest diameter {diameter:g} m exceeds "
                 f"{limit:g} m ({name})",
             )
+        scale = f" (x size_scale {particles.size_scale:g})" if particles.size_scale != 1 else ""
+        raise _Invalid(*_row(
+            particles, table.largest_row, "size",
+            f"the largest size, {diameter:g} m{scale}, is too large for the box: it exceeds "
+            f"{limit:g} m ({name}); use a larger box or a smaller size_scale"))
     box_volume = box.length * box.width * box.height
-    particle_volume = 4 / 3 * math.pi * particles.radius**3
+    # The solid volume is count times the mean particle volume by number; a sieve table's is
+    # derived from the table as makeCloud follows it (mass linear in size between sieves), so
+    # this is the solid fraction the poured packing has.
+    particle_volume = particles.mean_volume()
     fill = particles.count * particle_volume / box_volume
     if fill > _MAX_FILL:
         most = math.floor(_MAX_FILL * box_volume / particle_volume)
@@ -555,10 +708,12 @@ ASTM_SIDES_PER_DIAMETER = 10
 ASTM_HEIGHT_PER_DIAMETER = 6
 
 
-def astm_warning(config: Config) -> str | None:
-    """A sentence for the user when the box is smaller than ASTM D3080's proportions."""
-    box, particles = config.box, config.particles
-    diameter = 2 * particles.radius * (1 + particles.radius_rel_fuzz)
+def astm_warning(config: Config, realised_diameter: float | None = None) -> str | None:
+    """A sentence for the user when the box is smaller than ASTM D3080's proportions, in
+    largest diameters: the packing's realised one when given (psd.d_max_m of a result),
+    else the largest the config allows."""
+    box = config.box
+    diameter = realised_diameter or config.particles.largest_diameter()
     sides = min(box.length, box.width) / diameter
     height = box.height / diameter
     if sides >= ASTM_SIDES_PER_DIAMETER and height >= ASTM_HEIGHT_PER_DIAMETER:
@@ -585,6 +740,7 @@ def parse_config(data: dict, source: str) -> Config:
                 raise _Invalid(name, f"missing required section [{name}]")
             else:
                 sections[name] = None if name in _ABSENT_IS_NONE else cls()
+        sections["particles"] = _resolve_particles(sections["particles"], source)
         config = Config(source=source, **sections)
         _check_calibration(config)
         _check_tests(config)

@@ -52,7 +52,8 @@ class LineRun(RecordCounts):
         rows = []
         for record in self.records:
             row = {column: record.result.get(column) for column in TEST_COLUMNS}
-            row |= {k: v for k, v in record.result.items() if k.startswith(("material.", "walls."))}
+            row |= {k: v for k, v in record.result.items()
+                    if k.startswith(("material.", "walls.", "particles."))}
             row["run_dir"] = str(record.run_dir)
             rows.append(row)
         return pd.DataFrame(rows)

@@ -97,13 +97,13 @@ def cell_walls(length, width, half, wall, overhang, gap, top):
     ]
 
 
-def cell_geometry(length: float, width: float, height: float, radius: float, fuzz: float,
+def cell_geometry(length: float, width: float, height: float, r_max: float, r_min: float,
                   travel: float, top: float) -> CellGeometry:
-    """The walls at zero shear displacement; the lid at the top of the ring."""
-    r_max = radius * (1.0 + fuzz)
+    """The walls at zero shear displacement for spheres of radii r_min to r_max; the lid at
+    the top of the ring."""
     wall = 2.0 * r_max
     overhang = travel + 2.0 * r_max
-    gap = GAP_PER_MIN_RADIUS * radius * (1.0 - fuzz)
+    gap = GAP_PER_MIN_RADIUS * r_min
     rows = cell_walls(length, width, 0.5 * height, wall, overhang, gap, top)
     walls = tuple(WallBox(name, part, material, (x0, y0, z0), (x1, y1, z1))
                   for name, part, material, x0, x1, y0, y1, z0, z1 in rows)
@@ -113,12 +113,11 @@ def cell_geometry(length: float, width: float, height: float, radius: float, fuz
 def config_geometry(config, min_cloud_packing: float) -> CellGeometry:
     """The cell of a config (min_cloud_packing from the protocol sets the ring's height)."""
     box, particles = config.box, config.particles
-    r_max = particles.radius * (1.0 + particles.radius_rel_fuzz)
-    solid = (particles.count * 4.0 / 3.0 * math.pi * particles.radius**3
-             * (1.0 + particles.radius_rel_fuzz**2))
+    r_max = 0.5 * particles.largest_diameter()
+    solid = particles.count * particles.mean_volume()
     top = ring_top(box.height, solid, box.length * box.width, min_cloud_packing, r_max)
-    return cell_geometry(box.length, box.width, box.height, particles.radius,
-                         particles.radius_rel_fuzz, config.shear.displacement, top)
+    return cell_geometry(box.length, box.width, box.height, r_max, particles.smallest_radius(),
+                         config.shear.displacement, top)
 
 
 # ---------------------------------------------------------------------------------------------

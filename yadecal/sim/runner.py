@@ -422,6 +422,7 @@ def _base_result(test: ShearTest) -> dict:
         **{f"walls.{wall}_friction_deg": config.walls.friction(wall)
            for wall in ("lid", "floor", "side")},
         "shear.consolidation_unbalanced": config.shear.consolidation_unbalanced,
+        "particles.size_scale": config.particles.size_scale,
     }
 
 
@@ -458,7 +459,7 @@ def _assess(test: ShearTest, run: checks.FinishedRun) -> dict:
             run.log, summary.final_displacement_m if stopped else test.config.shear.displacement
         ),
         **{k: scene[k] for k in ("nominal_area_m2", "contact_friction_deg",
-                                 "duplicate_wall_contacts") if k in scene},
+                                 "duplicate_wall_contacts", "psd") if k in scene},
         "phases": scene["phases"],
         "status": "ok",
     }

@@ -15,6 +15,7 @@ import jinja2
 
 from yadecal import __version__
 from yadecal.config import Config
+from yadecal.psd import CURVE_POINTS
 from yadecal.sim.geometry import GAP_PER_MIN_RADIUS
 from yadecal.sim.log_columns import FORCE_LOG_COLUMNS
 
@@ -148,6 +149,14 @@ def render_shear_script(
             seed=int(seed),
             box=config.box,
             particles=config.particles,
+            sieve=config.particles.sieve_table(),
+            radius=(None if config.particles.radius is None
+                    else config.particles.radius * config.particles.size_scale),
+            r_max=0.5 * config.particles.largest_diameter(),
+            r_min=config.particles.smallest_radius(),
+            r_mean=config.particles.mean_radius(),
+            mean_volume=config.particles.mean_volume(),
+            psd_curve_points=CURVE_POINTS,
             material=config.material,
             friction_rad=math.radians(config.material.friction_deg),
             preparation_friction_rad=math.radians(preparation_friction_deg(config)),
