@@ -234,6 +234,7 @@ def write_report(config: Config, outcome: Outcome, evaluator: YadeEvaluator, out
     if fit is not None:
         report["final_failure_line"] = fit.to_dict()
     report["target"] = dataclasses.asdict(config.target)
+    report["particles.size_scale"] = config.particles.size_scale
     write_json_atomic(out / "calibration.json", json_safe(report))
     rows = [
         {k: v for k, v in it.items() if k not in ("parameters", "scaled")}

@@ -20,9 +20,10 @@ from yadecal.cli.common import (
     run_on,
     seed_option,
 )
-from yadecal.config import Config
+from yadecal.config import Config, astm_warning
 from yadecal.line.failure_line import run_failure_line, write_outputs
 from yadecal.line.plots import plot_shear_curve
+from yadecal.line.psd_plot import plot_psd
 from yadecal.sim.analysis import read_force_log, summarize
 from yadecal.sim.executors import Executor
 from yadecal.sim.progress import Progress
@@ -42,8 +43,9 @@ from yadecal.sim.store import RunStore
 def shear(config: Path, normal_stress, seed, out: Path, jobs, own_samples: bool):
     """Simulate the Jenike shear test of CONFIG with real YADE.
 
-    With --normal-stress: one test; DIR gets shear.py, force_log.csv, result.json and
-    shear_curve.png. Without: every shear.normal_stresses x shear.repeats test in
+    With --normal-stress: one test; DIR gets shear.py, force_log.csv, result.json,
+    shear_curve.png and psd.png (the packing's size distribution, against the sieve table
+    of [particles] if it has one). Without: every shear.normal_stresses x shear.repeats test in
     parallel; DIR gets tests.csv, failure_line.json, failure_line.png and curves.png.
     With shear.procedure = "jenike": each seed is consolidated and pre-sheared once at
     shear.preshear_normal_stress, every test continues that state at its own lower normal
@@ -94,6 +96,7 @@ def _single(test: ShearTest, store: RunStore, executor: Executor, out: Path) -> 
     stopped = result.get("stop_reason") == "peak_passed"
     summary = summarize(log, test.normal_stress, test.config.shear.displacement, stopped)
     plot_shear_curve(log, summary, out / "shear_curve.png", title=test.label)
+    _plot_psd(test.config, [result], out)
     residual = (
         f"stopped after the peak at {summary.final_displacement_m * 1e3:.2f} mm" if stopped
         else f"residual {result['residual_shear_stress_pa']:.0f} Pa"
@@ -107,6 +110,7 @@ def _single(test: ShearTest, store: RunStore, executor: Executor, out: Path) -> 
         + (" [reused]" if record.reused else "")
     )
     _warn_if_fast(test.config, [result])
+    _warn_if_small(test.config, [result])
     click.echo(f"results in {out}")
 
 
@@ -130,7 +134,10 @@ def _line(
         click.echo(f"{strength:>8}: no fit: {message}", err=True)
     if config.shear.procedure == "jenike":
         _echo_yield_locus(out)
-    _warn_if_fast(config, [record.result for record in line.records])
+    results = [record.result for record in line.records]
+    _plot_psd(config, results, out)
+    _warn_if_fast(config, results)
+    _warn_if_small(config, results)
     click.echo(f"results in {out}")
     if not line.fits:
         raise click.ClickException("no failure line could be fitted")
@@ -157,6 +164,22 @@ def _echo_yield_locus(out: Path) -> None:
         f"({locus['n_seeds']} seed(s))"
         + (" [pre-shear point above the locus]" if locus["preshear_above_yield_locus"] else "")
     )
+
+
+def _plot_psd(config: Config, results: list[dict], out: Path) -> None:
+    """psd.png of the first test that reports its packing (the tests of a seed share one)."""
+    realised = next((r["psd"] for r in results if "psd" in r), None)
+    if realised is not None:
+        particles = config.particles
+        plot_psd(realised, particles.sieve_table(), particles.size_scale, out / "psd.png")
+
+
+def _warn_if_small(config: Config, results: list[dict]) -> None:
+    """The ASTM proportions in the largest diameter the packings realised."""
+    realised = [r["psd"]["d_max_m"] for r in results if "psd" in r]
+    warning = astm_warning(config, max(realised)) if realised else None
+    if warning:
+        click.echo(warning, err=True)
 
 
 def _warn_if_fast(config: Config, results: list[dict]) -> None:

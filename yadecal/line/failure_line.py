@@ -29,6 +29,8 @@ TEST_COLUMNS = [
     "inertial_number", "n_particles", "n_escaped", "wall_time_s", "failure_message",
 ]
 
+PSD_COLUMNS = ("d50_m", "d_max_m")  # of the realised packing (result.json psd)
+
 
 def design(config: Config, shared_sample: bool = True) -> list[ShearTest]:
     """Stress-major order: the first tests of a pool use different seeds, so their sample
@@ -54,6 +56,8 @@ class LineRun(RecordCounts):
             row = {column: record.result.get(column) for column in TEST_COLUMNS}
             row |= {k: v for k, v in record.result.items()
                     if k.startswith(("material.", "walls.", "particles."))}
+            psd = record.result.get("psd", {})
+            row |= {f"psd.{name}": psd.get(name) for name in PSD_COLUMNS}
             row["run_dir"] = str(record.run_dir)
             rows.append(row)
         return pd.DataFrame(rows)
@@ -119,6 +123,7 @@ def write_outputs(line: LineRun, config: Config, out: Path) -> None:
     }
     summary["n_tests"] = len(line.records)
     summary["n_failed"] = line.n_failed
+    summary["particles.size_scale"] = config.particles.size_scale
     write_json_atomic(out / "failure_line.json", summary)
     if line.fits:
         target = (config.target.phi_deg, config.target.c_pa) if config.target else None
