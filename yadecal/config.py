@@ -638,6 +638,9 @@ def _read_psd_file(particles: ParticlesSection, source: str):
     except TableError as err:
         raise _Invalid("particles.psd_file", f"{name}: line {err.row + 2}: {err.message}"
                        ) from None
+    if len(sizes) > _MAX_SIEVE_ROWS:
+        raise _Invalid("particles.psd_file", f"{name}: {len(sizes)} rows, more than "
+                       f"{_MAX_SIEVE_ROWS}: a sieve table has one row per sieve")
     for row, values in enumerate(zip(sizes, passing, strict=True)):
         for check, value in zip((_SIEVE_SIZE, _SIEVE_PASSING), values, strict=True):
             try:
