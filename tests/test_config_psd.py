@@ -1,0 +1,131 @@
+"""A config with a sieve table: reading it, the checks that use its sizes, what reaches the
+script (no YADE)."""
+
+from __future__ import annotations
+
+import ast
+import copy
+import math
+
+import pytest
+
+from tests.conftest import tiny_data, write_toml
+from yadecal.campaign.spec import parse_campaign
+from yadecal.config import ConfigError, astm_warning, load_config, parse_config
+from yadecal.sim.geometry import config_geometry
+from yadecal.sim.scripts import Protocol, render_shear_script
+
+SIZES = [0.0012, 0.0016, 0.0020, 0.0024]
+PASSING = [0.0, 0.3, 0.7, 1.0]
+SCALE = 1.2
+SMALL = [size / SCALE for size in SIZES]  # times SCALE the same box-filling table
+
+
+def psd_data(**particles) -> dict:
+    """The tiny scene with its radius replaced by a sieve table."""
+    data = tiny_data()
+    for key in ("radius", "radius_rel_fuzz"):
+        del data["particles"][key]
+    data["particles"] |= {"count": 600, "psd_sizes_m": SIZES, "psd_passing": PASSING}
+    data["particles"] |= particles
+    return data
+
+
+def script_constants(script: str) -> dict:
+    """The upper-case constants of a rendered script up to its walls, evaluated."""
+    statements = []
+    for node in ast.parse(script).body:
+        if isinstance(node, ast.FunctionDef) and node.name == "cell_walls":
+            statements.append(node)
+        elif isinstance(node, ast.Assign) and isinstance(node.targets[0], ast.Name):
+            if node.targets[0].id.isupper() and node.targets[0].id != "T_START":
+                statements.append(node)
+            if node.targets[0].id == "WALL_BOXES":
+                break
+    namespace = {"math": math}
+    exec(compile(ast.Module(body=statements, type_ignores=[]), "shear.py", "exec"), namespace)
+    return namespace
+
+
+def test_a_sieve_table_sizes_the_particles_and_size_scale_multiplies_it():
+    particles = parse_config(psd_data(psd_sizes_m=SMALL, size_scale=SCALE), "x.toml").particles
+    assert particles.radius is None and particles.radius_rel_fuzz is None
+    assert particles.largest_diameter() == pytest.approx(0.0024)
+    assert particles.smallest_radius() == pytest.approx(0.0006)
+    assert particles.sieve_table().size_at(0.5) == pytest.approx(0.0018)
+    unscaled = parse_config(psd_data(psd_sizes_m=SMALL, count=1000), "x.toml").particles
+    assert unscaled.largest_diameter() == pytest.approx(0.0024 / SCALE)
+
+
+def test_a_radius_keeps_its_default_spread_and_is_scaled_too():
+    data = tiny_data()
+    del data["particles"]["radius_rel_fuzz"]
+    data["particles"]["radius"] = 0.0009
+    particles = parse_config(data, "x.toml").particles
+    assert particles.radius_rel_fuzz == 0.3 and particles.size_scale == 1.0
+    assert particles.largest_diameter() == pytest.approx(2 * 0.0009 * 1.3)
+    data["particles"]["size_scale"] = 1.02
+    scaled = parse_config(data, "x.toml").particles
+    assert scaled.largest_diameter() == pytest.approx(1.02 * particles.largest_diameter())
+    assert scaled.mean_volume() == pytest.approx(1.02**3 * particles.mean_volume())
+
+
+def test_the_solid_fraction_uses_the_tables_mean_particle_volume():
+    """The count at the smallest solid fraction passes, one fewer is refused."""
+    data = psd_data()
+    config = parse_config(data, "x.toml")
+    box = config.box
+    least = math.ceil(0.40 * box.length * box.width * box.height
+                      / config.particles.sieve_table().mean_volume_m3())
+    assert parse_config(psd_data(count=least), "x.toml").particles.count == least
+    with pytest.raises(ConfigError) as caught:
+        parse_config(psd_data(count=least - 1), "x.toml")
+    assert caught.value.key == "particles.count" and f"at least {least}" in caught.value.message
+
+
+def test_psd_file_is_read_relative_to_the_config_and_echoed_as_the_table(tmp_path):
+    (tmp_path / "lab").mkdir()
+    (tmp_path / "lab" / "sieve.csv").write_text(
+        "size_m,passing\n" + "".join(f"{s},{p}\n" for s, p in zip(SIZES, PASSING, strict=True)))
+    data = psd_data()
+    for key in ("psd_sizes_m", "psd_passing"):
+        del data["particles"][key]
+    data["particles"]["psd_file"] = "lab/sieve.csv"
+    config = load_config(write_toml(tmp_path / "scene.toml", data))
+    assert config.particles.psd_sizes_m == tuple(SIZES)
+    assert config.particles.psd_passing == tuple(PASSING)
+    assert config.particles.psd_source == "lab/sieve.csv"
+    echoed = config.to_dict()["particles"]
+    assert "psd_file" not in echoed and echoed["psd_sizes_m"] == SIZES
+    again = parse_config(copy.deepcopy(config.to_dict()), "elsewhere/other.toml")
+    assert again.particles.sieve_table() == config.particles.sieve_table()
+
+
+def test_a_campaign_can_vary_size_scale_of_a_psd_base():
+    campaign = parse_campaign({"base": psd_data(psd_sizes_m=SMALL, count=1000), "design": {
+        "kind": "grid", "values": {"particles.size_scale": [1.0, 1.1]}}}, "c.toml", ".")
+    largest = [c.particles.largest_diameter() for c in campaign.configs]
+    assert largest == pytest.approx([SMALL[-1], 1.1 * SMALL[-1]])
+
+
+def test_the_script_gets_the_scaled_table_and_builds_the_config_geometry():
+    config = parse_config(psd_data(psd_sizes_m=SMALL, size_scale=SCALE), "x.toml")
+    constants = script_constants(render_shear_script(config, None, 1, mode="prepare"))
+    assert constants["PSD_SIZES"] == pytest.approx(SIZES)
+    assert constants["PSD_PASSING"] == PASSING
+    assert "RADIUS" not in constants
+    assert constants["SOLID_VOLUME"] == pytest.approx(
+        600 * config.particles.sieve_table().mean_volume_m3())
+    assert constants["WALL_BOXES"] == config_geometry(config, Protocol().min_cloud_packing).rows()
+
+
+def test_the_astm_check_uses_the_realised_largest_diameter_when_given():
+    config = parse_config(psd_data(), "x.toml")
+    assert "5.0 largest diameters" in astm_warning(config)
+    assert "6.0 largest diameters" in astm_warning(config, realised_diameter=0.002)
+    # 5.8 of the table's largest sizes high, 6.1 of the largest sphere made
+    tall = psd_data(count=5600)
+    tall["box"] |= {"length": 0.06, "width": 0.03, "height": 0.014}
+    config = parse_config(tall, "x.toml")
+    assert "5.8 high" in astm_warning(config)
+    assert astm_warning(config, realised_diameter=0.0023) is None
