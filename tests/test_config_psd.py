@@ -9,7 +9,7 @@ import math
 
 import pytest
 
-from tests.conftest import tiny_data, write_toml
+from tests.conftest import ROOT, tiny_data, write_toml
 from yadecal.campaign.spec import parse_campaign
 from yadecal.config import ConfigError, astm_warning, load_config, parse_config
 from yadecal.sim.geometry import config_geometry
@@ -129,3 +129,10 @@ def test_the_astm_check_uses_the_realised_largest_diameter_when_given():
     config = parse_config(tall, "x.toml")
     assert "5.8 high" in astm_warning(config)
     assert astm_warning(config, realised_diameter=0.0023) is None
+
+
+def test_the_shipped_psd_scene_reads_its_sieve_file():
+    config = load_config(ROOT / "campaigns" / "tiny_psd.toml")
+    assert config.particles.psd_source == "tiny_sieve.csv"
+    assert config.particles.sieve_table().size_at(0.5) == pytest.approx(2.4 * 0.00075)
+    assert config.particles.largest_diameter() == pytest.approx(2.4 * 0.001)
