@@ -147,14 +147,19 @@ class ParticlesSection:
             return 0.5 * table.smallest_m
         return self.radius * self.size_scale * (1.0 - self.radius_rel_fuzz)
 
-    def mean_volume(self) -> float:
-        """Mean volume of a particle by number, m3: the solid volume is count times this.
-        A table's is the one makeCloud's distributeMass generates (SieveTable)."""
+    def solid_volume(self) -> float:
+        """Volume of all the spheres, m3: count times the mean volume by number. A table's is
+        the one makeCloud's distributeMass generates (SieveTable); uniform radii's is
+        computed in the order the script always computed it, to the last bit."""
         table = self.sieve_table()
         if table is not None:
-            return table.mean_volume_m3()
+            return self.count * table.mean_volume_m3()
         radius = self.radius * self.size_scale
-        return 4.0 / 3.0 * math.pi * radius**3 * (1.0 + self.radius_rel_fuzz**2)
+        return self.count * 4.0 / 3.0 * math.pi * radius**3 * (1.0 + self.radius_rel_fuzz**2)
+
+    def mean_volume(self) -> float:
+        """Mean volume of a particle by number, m3."""
+        return self.solid_volume() / self.count
 
     def mean_radius(self) -> float:
         """The radius a typical particle has, m: the mean radius of uniform sizes, and for a

@@ -114,7 +114,7 @@ def config_geometry(config, min_cloud_packing: float) -> CellGeometry:
     """The cell of a config (min_cloud_packing from the protocol sets the ring's height)."""
     box, particles = config.box, config.particles
     r_max = 0.5 * particles.largest_diameter()
-    solid = particles.count * particles.mean_volume()
+    solid = particles.solid_volume()
     top = ring_top(box.height, solid, box.length * box.width, min_cloud_packing, r_max)
     return cell_geometry(box.length, box.width, box.height, r_max, particles.smallest_radius(),
                          config.shear.displacement, top)

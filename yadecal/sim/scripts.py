@@ -155,7 +155,7 @@ def render_shear_script(
             r_max=0.5 * config.particles.largest_diameter(),
             r_min=config.particles.smallest_radius(),
             r_mean=config.particles.mean_radius(),
-            mean_volume=config.particles.mean_volume(),
+            solid_volume=config.particles.solid_volume(),
             psd_curve_points=CURVE_POINTS,
             material=config.material,
             friction_rad=math.radians(config.material.friction_deg),
