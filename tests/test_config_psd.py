@@ -113,7 +113,7 @@ def test_the_script_gets_the_scaled_table_and_builds_the_config_geometry():
     constants = script_constants(render_shear_script(config, None, 1, mode="prepare"))
     assert constants["PSD_SIZES"] == pytest.approx(SIZES)
     assert constants["PSD_PASSING"] == PASSING
-    assert "RADIUS" not in constants
+    assert constants["RADIUS"] is None and constants["FUZZ"] is None
     assert constants["SOLID_VOLUME"] == pytest.approx(
         600 * config.particles.sieve_table().mean_volume_m3())
     assert constants["WALL_BOXES"] == config_geometry(config, Protocol().min_cloud_packing).rows()
@@ -136,3 +136,13 @@ def test_the_shipped_psd_scene_reads_its_sieve_file():
     assert config.particles.psd_source == "tiny_sieve.csv"
     assert config.particles.sieve_table().size_at(0.5) == pytest.approx(2.4 * 0.00075)
     assert config.particles.largest_diameter() == pytest.approx(2.4 * 0.001)
+
+
+def test_a_table_changes_only_the_scripts_constants_not_its_code():
+    """The script safety tests' masked structure holds for a table config as for radii."""
+    from tests.test_script_safety import _masked
+
+    table = parse_config(psd_data(), "x.toml")
+    radii = parse_config(tiny_data(), "x.toml")
+    assert _masked(ast.parse(render_shear_script(table, 2e4, 1))) == _masked(
+        ast.parse(render_shear_script(radii, 2e4, 1)))

@@ -14,7 +14,7 @@ from importlib import resources
 import jinja2
 
 from yadecal import __version__
-from yadecal.config import Config
+from yadecal.config import Config, ParticlesSection
 from yadecal.psd import CURVE_POINTS
 from yadecal.sim.geometry import GAP_PER_MIN_RADIUS
 from yadecal.sim.log_columns import FORCE_LOG_COLUMNS
@@ -107,6 +107,15 @@ def _environment() -> jinja2.Environment:
     return env
 
 
+def _sizes(particles: ParticlesSection) -> dict:
+    """RADIUS and FUZZ, or PSD_SIZES and PSD_PASSING (the other pair None), size_scale applied."""
+    table = particles.sieve_table()
+    if table is None:
+        return {"radius": particles.radius * particles.size_scale,
+                "fuzz": particles.radius_rel_fuzz, "psd_sizes": None, "psd_passing": None}
+    return {"radius": None, "fuzz": None, "psd_sizes": table.sizes_m, "psd_passing": table.passing}
+
+
 def render_shear_script(
     config: Config,
     normal_stress: float | None,
@@ -149,9 +158,7 @@ def render_shear_script(
             seed=int(seed),
             box=config.box,
             particles=config.particles,
-            sieve=config.particles.sieve_table(),
-            radius=(None if config.particles.radius is None
-                    else config.particles.radius * config.particles.size_scale),
+            **_sizes(config.particles),
             r_max=0.5 * config.particles.largest_diameter(),
             r_min=config.particles.smallest_radius(),
             r_mean=config.particles.mean_radius(),
