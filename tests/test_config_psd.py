@@ -138,11 +138,18 @@ def test_the_shipped_psd_scene_reads_its_sieve_file():
     assert config.particles.largest_diameter() == pytest.approx(2.4 * 0.001)
 
 
-def test_a_table_changes_only_the_scripts_constants_not_its_code():
-    """The script safety tests' masked structure holds for a table config as for radii."""
-    from tests.test_script_safety import _masked
+def test_a_table_changes_only_the_scripts_literals_not_its_code():
+    """Every rendered value of a table config's script is a literal, and with those masked
+    the script is the radius config's, line for line."""
+    from tests.test_script_safety import RENDERED, _masked
+
+    def literals_masked(config) -> str:
+        tree = ast.parse(render_shear_script(config, 2e4, 1))
+        for node in tree.body:
+            if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") in RENDERED:
+                ast.literal_eval(node.value)
+                node.value = ast.Constant(value=None)
+        return _masked(tree)
 
     table = parse_config(psd_data(), "x.toml")
-    radii = parse_config(tiny_data(), "x.toml")
-    assert _masked(ast.parse(render_shear_script(table, 2e4, 1))) == _masked(
-        ast.parse(render_shear_script(radii, 2e4, 1)))
+    assert literals_masked(table) == literals_masked(parse_config(tiny_data(), "x.toml"))
