@@ -113,7 +113,7 @@ def test_the_script_gets_the_scaled_table_and_builds_the_config_geometry():
     constants = script_constants(render_shear_script(config, None, 1, mode="prepare"))
     assert constants["PSD_SIZES"] == pytest.approx(SIZES)
     assert constants["PSD_PASSING"] == PASSING
-    assert "RADIUS" not in constants
+    assert constants["RADIUS"] is None and constants["FUZZ"] is None
     assert constants["SOLID_VOLUME"] == pytest.approx(
         600 * config.particles.sieve_table().mean_volume_m3())
     assert constants["WALL_BOXES"] == config_geometry(config, Protocol().min_cloud_packing).rows()
@@ -136,3 +136,20 @@ def test_the_shipped_psd_scene_reads_its_sieve_file():
     assert config.particles.psd_source == "tiny_sieve.csv"
     assert config.particles.sieve_table().size_at(0.5) == pytest.approx(2.4 * 0.00075)
     assert config.particles.largest_diameter() == pytest.approx(2.4 * 0.001)
+
+
+def test_a_table_changes_only_the_scripts_literals_not_its_code():
+    """Every rendered value of a table config's script is a literal, and with those masked
+    the script is the radius config's, line for line."""
+    from tests.test_script_safety import RENDERED, _masked
+
+    def literals_masked(config) -> str:
+        tree = ast.parse(render_shear_script(config, 2e4, 1))
+        for node in tree.body:
+            if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") in RENDERED:
+                ast.literal_eval(node.value)
+                node.value = ast.Constant(value=None)
+        return _masked(tree)
+
+    table = parse_config(psd_data(), "x.toml")
+    assert literals_masked(table) == literals_masked(parse_config(tiny_data(), "x.toml"))
