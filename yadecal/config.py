@@ -180,10 +180,16 @@ class ShearSection:
 class TargetSection:
     """Measured Mohr-Coulomb envelope the simulations must reproduce, within tolerances."""
 
-    phi_deg: float = _key(_Number(0, 90, lo_open=True, hi_open=True))
-    c_pa: float = _key(_NON_NEGATIVE)
-    phi_tol_deg: float = _key(_POSITIVE)
-    c_tol_pa: float = _key(_POSITIVE)
+    # Required, unless they come from lab_tests or lab_yield_locus (calibration/lab_target.py).
+    phi_deg: float | None = _key(_Number(0, 90, lo_open=True, hi_open=True), None)
+    c_pa: float | None = _key(_NON_NEGATIVE, None)
+    phi_tol_deg: float | None = _key(_POSITIVE, None)  # with a lab file: derived if left out
+    c_tol_pa: float | None = _key(_POSITIVE, None)
+    # A lab's tests (CSV, relative to the config) fitted into phi, c and their standard errors
+    # and covariance, and the residual line from its residual column; or a lab's Jenike sheet
+    # evaluated into the line and sigma_c, ffc and phi_e (docs/lab-target.md).
+    lab_tests: str | None = _key(_Text(expected="a path to a CSV file"), None)
+    lab_yield_locus: str | None = _key(_Text(expected="a path to a CSV file"), None)
     strength: str = _key(_Choice(("peak", "residual")), "peak")
     # The residual line to match as well as the peak line (with its bonds broken it is set by
     # friction, so it identifies friction where the peak line trades it off against cohesion).
@@ -198,6 +204,9 @@ class TargetSection:
     c_se_pa: float = _key(_NON_NEGATIVE, 0.0)
     residual_phi_se_deg: float = _key(_NON_NEGATIVE, 0.0)
     residual_c_se_pa: float = _key(_NON_NEGATIVE, 0.0)
+    # Covariance of a line's phi and c (deg Pa; a fitted line's are strongly anticorrelated).
+    phi_c_cov_deg_pa: float = _key(_FINITE, 0.0)
+    residual_phi_c_cov_deg_pa: float = _key(_FINITE, 0.0)
     # Values of the Jenike yield locus to match as well (shear.procedure = "jenike"): the
     # unconfined yield strength sigma_c (Pa), the flow function ffc = sigma_1 / sigma_c and
     # the effective angle of internal friction phi_e (deg), each with its tolerance.
@@ -394,10 +403,56 @@ def _check_calibration(config: Config) -> None:
             )
 
 
+LINE_TARGET_KEYS = ("phi_deg", "c_pa", "phi_tol_deg", "c_tol_pa")
+# What each lab file gives, so it is not typed in as well (0 is the default of the others).
+LAB_GIVES = {
+    "lab_tests": ("phi_deg", "c_pa", "phi_se_deg", "c_se_pa", "phi_c_cov_deg_pa",
+                  "residual_phi_deg", "residual_c_pa", "residual_phi_se_deg",
+                  "residual_c_se_pa", "residual_phi_c_cov_deg_pa"),
+    "lab_yield_locus": ("phi_deg", "c_pa", "phi_se_deg", "c_se_pa", "phi_c_cov_deg_pa",
+                        *(key for keys in LOCUS_TARGET_KEYS.values()
+                          for key in (keys[0], keys[2]))),
+}
+
+
+def _check_target_source(config: Config) -> None:
+    """The line's values are typed in or come from one lab file, never both."""
+    target = config.target
+    labs = [name for name in LAB_GIVES if getattr(target, name) is not None]
+    if len(labs) == 2:
+        raise _Invalid("target.lab_yield_locus", "the peak line comes from target.lab_tests "
+                       "or from the yield locus of a Jenike sheet, not both: give one")
+    if not labs:
+        for name in LINE_TARGET_KEYS:
+            if getattr(target, name) is None:
+                check = _TARGET_CHECKS[name]
+                raise _Invalid(f"target.{name}", f"missing required key; expected "
+                               f"{check.describe()} (or give target.lab_tests)")
+        if abs(target.phi_c_cov_deg_pa) > target.phi_se_deg * target.c_se_pa:
+            raise _Invalid("target.phi_c_cov_deg_pa", "expected at most phi_se_deg x c_se_pa "
+                           "in size (a correlation within [-1, 1])")
+        return
+    typed = next((key for key in LAB_GIVES[labs[0]] if getattr(target, key) not in (None, 0)),
+                 None)
+    if typed is not None:
+        raise _Invalid(f"target.{typed}", f"comes from target.{labs[0]}, the lab file: "
+                       "remove it (or remove the lab file and type the target in)")
+    if labs == ["lab_yield_locus"] and config.shear.procedure != "jenike":
+        raise _Invalid("target.lab_yield_locus", 'is a Jenike sheet, matched by the Jenike '
+                       'procedure: set shear.procedure = "jenike" (with '
+                       'shear.preshear_normal_stress) or give target.lab_tests')
+    if labs == ["lab_yield_locus"] and target.strength != "peak":
+        raise _Invalid("target.strength", "a yield locus is the line of the peak strengths: "
+                       "set strength = 'peak' to match target.lab_yield_locus")
+
+
+_TARGET_CHECKS = {f.name: f.metadata["check"] for f in fields(TargetSection)}
+
+
 def _check_residual_target(config: Config) -> None:
     target = config.target
     given = [key for key in RESIDUAL_TARGET_KEYS if getattr(target, key) is not None]
-    if given and len(given) < len(RESIDUAL_TARGET_KEYS):
+    if given and len(given) < len(RESIDUAL_TARGET_KEYS) and target.lab_tests is None:
         missing = next(key for key in RESIDUAL_TARGET_KEYS if key not in given)
         raise _Invalid(f"target.{missing}", f"missing: a residual target needs all of "
                                             f"{', '.join(RESIDUAL_TARGET_KEYS)}")
@@ -417,7 +472,7 @@ def _check_locus_target(config: Config) -> None:
         if given == [True, False]:
             raise _Invalid(f"target.{tolerance}", f"missing: target.{value} is matched within "
                            "this tolerance, so set both (or neither)")
-        if given == [False, True]:
+        if given == [False, True] and target.lab_yield_locus is None:
             raise _Invalid(f"target.{value}", f"missing: target.{tolerance} is the tolerance "
                            "of this value, so set both (or neither)")
     if not target.locus_keys():
@@ -586,6 +641,8 @@ def parse_config(data: dict, source: str) -> Config:
             else:
                 sections[name] = None if name in _ABSENT_IS_NONE else cls()
         config = Config(source=source, **sections)
+        if config.target is not None:
+            _check_target_source(config)
         _check_calibration(config)
         _check_tests(config)
         _check_executor(config.executor, "executor")

@@ -93,12 +93,13 @@ def identify(
     target: np.ndarray,
     tolerances: np.ndarray,
     set_aside: dict[int, str],
-    target_se: np.ndarray | None = None,
+    target_error: np.ndarray | None = None,
 ) -> Identification:
     """Intervals and valleys of the parameters at `point` (the fit's centre).
 
-    `set_aside` maps a parameter's index to why it was left out of the steps; `target_se`
-    holds the standard errors of the target's values (none: an exact target).
+    `set_aside` maps a parameter's index to why it was left out of the steps; `target_error`
+    holds the standard errors of the target's values, or their covariance matrix (none: an
+    exact target).
     """
     names = [p.name for p in parameters]
     whole = [(p.min, p.max) for p in parameters]
@@ -129,8 +130,10 @@ def identify(
         root[columns] = np.clip(center[columns] - inverse @ residual, 0.0, 1.0)
         gradient = fit.macro_gradient(root) / tolerances[:, None]
         at_root = gradient @ fit.covariance @ gradient.T
-        if target_se is not None:  # the root moves with the target: d root / d goal = inverse
-            at_root = at_root + np.diag((np.asarray(target_se, dtype=float) / tolerances) ** 2)
+        if target_error is not None:  # the root moves with the target: d root / d goal = inverse
+            error = np.asarray(target_error, dtype=float)
+            goal_covariance = np.diag(error**2) if error.ndim == 1 else error
+            at_root = at_root + goal_covariance / np.outer(tolerances, tolerances)
         covariance = _root_covariance(fit, root, columns, tolerances, inverse, at_root)
         unbounded = covariance is None
         if unbounded:

@@ -91,7 +91,7 @@ def build_outcome(
     se = fit.macro_se(fit.center) if fit else nan
     identification = identify(
         fit, problem.parameters, point, target.goal, target.tolerance, set_aside,
-        target.uncertainty,
+        target.covariance,
     )
     names = evidence.names
     jacobian = fit.jacobian() if fit else np.full((len(target.goal), len(names)), np.nan)

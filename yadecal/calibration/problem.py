@@ -124,6 +124,7 @@ class Target:
     phi_se_deg: float = 0.0  # the measured target's own standard errors
     c_se_pa: float = 0.0
     locus: tuple[LocusTarget, ...] = ()
+    phi_c_cov_deg_pa: float = 0.0  # Cov(phi, c) of the measured line (a lab line's fit)
 
     def __post_init__(self):
         if not (self.phi_tol_deg > 0 and self.c_tol_pa > 0):
@@ -172,6 +173,15 @@ class Target:
         """Standard error of every goal value, in the goal's order."""
         return np.array([v for t in self.lines() for v in (t.phi_se_deg, t.c_se_pa)]
                         + [t.se for t in self.locus])
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """Covariance of the goal's values: their standard errors squared, and each line's
+        Cov(phi, c), which a fitted line has strongly negative."""
+        covariance = np.diag(self.uncertainty**2)
+        for k, line in enumerate(self.lines()):
+            covariance[2 * k, 2 * k + 1] = covariance[2 * k + 1, 2 * k] = line.phi_c_cov_deg_pa
+        return covariance
 
     def misfit(self, values: np.ndarray) -> np.ndarray:
         """How far values are from the goal, in tolerances."""

@@ -121,10 +121,12 @@ def problem_of(config: Config) -> Problem:
             residual=Target(target.residual_phi_deg, target.residual_c_pa,
                             target.residual_phi_tol_deg, target.residual_c_tol_pa,
                             phi_se_deg=target.residual_phi_se_deg,
-                            c_se_pa=target.residual_c_se_pa)
+                            c_se_pa=target.residual_c_se_pa,
+                            phi_c_cov_deg_pa=target.residual_phi_c_cov_deg_pa)
             if target.has_residual() else None,
             phi_se_deg=target.phi_se_deg,
             c_se_pa=target.c_se_pa,
+            phi_c_cov_deg_pa=target.phi_c_cov_deg_pa,
             locus=tuple(
                 LocusTarget(name, *(getattr(target, key) for key in keys))
                 for name, keys in target.locus_keys().items()

@@ -20,10 +20,11 @@ from yadecal.cli.common import (
     jobs_option,
     out_option,
     output_directory,
-    read_config,
+    read_target,
     run_on,
 )
 from yadecal.config import astm_warning
+from yadecal.sim.store import write_json_atomic
 
 
 @click.command()
@@ -53,7 +54,8 @@ def calibrate(config: Path, out: Path, jobs, plan: bool):
     Exit status: 0 converged, 3 stopped at the noise floor of the failure line,
     4 budget (calibration.max_simulations) spent, 5 blocked by a bound; 1 error, 2 bad input.
     """
-    loaded = read_config(config)
+    resolved = read_target(config)
+    loaded = resolved.config
     if loaded.calibration is None:
         raise InputError(
             f"{config}: calibration: missing section; add [calibration] with "
@@ -64,7 +66,10 @@ def calibrate(config: Path, out: Path, jobs, plan: bool):
     warning = astm_warning(loaded)
     if warning:
         click.echo(warning, err=True)
+    for message in resolved.messages():
+        _log(message)
     with output_directory(out), run_on(settings, str(config)) as executor:
+        write_json_atomic(out / "target.json", resolved.to_json())
         try:
             if plan:
                 pilot = run_pilot(loaded, out, executor, executor.jobs, _log)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import click
 
+from yadecal.calibration.lab_target import ResolvedTarget, resolve_target
 from yadecal.config import MAX_JOBS, MAX_SEED, Config, ConfigError, ExecutorSection, load_config
 from yadecal.sim.dask_executor import BackendError, make_executor
 from yadecal.sim.engine import EngineError, find_engine
@@ -81,8 +82,14 @@ def seed_option(function):
 
 
 def read_config(path: Path) -> Config:
+    """The config with its [target] as used (a lab file's values typed in)."""
+    return read_target(path).config
+
+
+def read_target(path: Path) -> ResolvedTarget:
+    """The config and where its target came from; a mistake in a lab file, too, is one line."""
     try:
-        return load_config(path)
+        return resolve_target(load_config(path))
     except ConfigError as err:
         raise InputError(str(err)) from None
 

@@ -1,0 +1,443 @@
+"""A target measured in a lab: its CSV file read, checked and fitted by the very code that fits
+a simulated line (line.fitting) or evaluates a simulated yield locus (line.yield_locus), so the
+calibration compares like with like and the target carries the lab's noise (standard errors,
+covariance); and target.json, the target as used, for typed-in targets too.
+
+`resolve_target` turns a config whose [target] names target.lab_tests or
+target.lab_yield_locus into the same config with the values typed in (the lab keys removed):
+everything downstream sees one kind of target. Every mistake in a lab file is a ConfigError
+naming the config, the key and the lab file's row or column (docs/lab-target.md).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import re
+import stat
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+from scipy import stats
+
+from yadecal.config import LOCUS_TARGET_KEYS, MAX_TESTS, Config, TargetSection
+from yadecal.line.fitting import CONFIDENCE, FitError, LineFit, fit_failure_line
+from yadecal.line.yield_locus import SeedLocus, YieldLocus, evaluate_yield_locus
+from yadecal.schema import Invalid, did_you_mean, reading, show
+from yadecal.sim.store import json_safe
+
+MAX_BYTES = 10_000_000  # a lab sheet of MAX_TESTS rows is well below; more is not a sheet
+MIN_LAB_TESTS = 3  # a line with a residual degree of freedom: its standard errors exist
+# Floors of derived tolerances: a lab line that happens to fit perfectly must not ask the
+# simulations for more than a shear tester repeats (a few per cent of the shear stress).
+PHI_TOL_FLOOR_DEG = 0.5
+STRESS_TOL_FLOOR = 0.02  # of the mean measured shear stress: c and sigma_c
+FFC_TOL_FLOOR = 0.05  # of ffc
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+
+TEST_COLUMNS = ("normal_stress_pa", "peak_shear_stress_pa", "residual_shear_stress_pa", "sample")
+LOCUS_COLUMNS = ("sample", "kind", "normal_stress_pa", "shear_stress_pa")
+LOCUS_KINDS = ("preshear", "failure")
+LOCUS_UNITS = {"sigma_c": ("Pa", STRESS_TOL_FLOOR), "ffc": ("", FFC_TOL_FLOOR),
+               "phi_e": ("deg", None)}
+
+
+@dataclass(frozen=True)
+class ResolvedTarget:
+    """The config with its target as used, and where its values came from."""
+
+    config: Config
+    lab_file: Path | None = None
+    lab_key: str | None = None  # "lab_tests" or "lab_yield_locus"
+    n_tests: int = 0
+    n_samples: int = 0
+    fits: dict[str, LineFit] = field(default_factory=dict)  # the lab's lines, by strength
+    locus: YieldLocus | None = None
+    derived: tuple[str, ...] = ()  # the tolerance keys derived from the lab's lines
+    notes: tuple[str, ...] = ()
+
+    def messages(self) -> list[str]:
+        """What the user should see of the target before a calibration spends anything: the
+        lab's lines (or locus) as fitted, the tolerances and whether they were derived."""
+        target = self.config.target
+        if self.lab_file is None:
+            return []
+        samples = f", {self.n_samples} samples" if self.n_samples else ""
+        lines = []
+        if self.locus is not None:
+            lines.append(f"target: yield locus of {self.lab_file} ({self.n_tests} rows"
+                         f"{samples}): {describe_locus(self.locus)}")
+        for strength, fit in self.fits.items():
+            lines.append(f"target: {strength} line of {self.lab_file} ({self.n_tests} rows"
+                         f"{samples}): {describe_fit(fit)}")
+        tolerances = {"phi_tol_deg": "deg", "c_tol_pa": "Pa"}
+        if target.has_residual():
+            tolerances |= {"residual_phi_tol_deg": "deg", "residual_c_tol_pa": "Pa"}
+        for name, keys in target.locus_keys().items():
+            tolerances[keys[1]] = LOCUS_UNITS[name][0]
+        shown = ", ".join(
+            f"{key} = {getattr(target, key):.3g}{' ' + unit if unit else ''}"
+            + (" (derived)" if key in self.derived else "")
+            for key, unit in tolerances.items())
+        rule = (" (derived: half the width of the lab's 95% interval, at least a floor; see "
+                "docs/lab-target.md)") if self.derived else ""
+        lines.append(f"target tolerances: {shown}{rule}")
+        return lines + [f"note: {note}" for note in self.notes]
+
+    def to_json(self) -> dict:
+        """target.json: the target as used, its source and, for a lab file, its fits."""
+        target = self.config.target
+        data: dict = {key: value for key, value in asdict(target).items()
+                      if value is not None and key not in ("lab_tests", "lab_yield_locus")}
+        data["source"] = ({"kind": "typed"} if self.lab_file is None else {
+            "kind": self.lab_key, "file": str(self.lab_file), "n_tests": self.n_tests,
+            "n_samples": self.n_samples})
+        data["derived_tolerances"] = list(self.derived)
+        if self.fits:
+            data["lab_lines"] = {strength: fit.to_dict() for strength, fit in self.fits.items()}
+        if self.locus is not None:
+            data["lab_yield_locus"] = self.locus.to_json()
+        data["notes"] = list(self.notes)
+        return json_safe(data)
+
+
+def describe_fit(fit: LineFit) -> str:
+    """A lab line as `yadecal shear` prints a simulated one, with the standard errors."""
+    return (f"phi = {fit.phi_deg:.2f} +/- {fit.phi_se_deg:.2f} deg "
+            f"[{fit.phi_ci_deg[0]:.2f}, {fit.phi_ci_deg[1]:.2f}], "
+            f"c = {fit.c_pa:.0f} +/- {fit.c_se_pa:.0f} Pa "
+            f"[{fit.c_ci_pa[0]:.0f}, {fit.c_ci_pa[1]:.0f}], R2 = {fit.r2:.3f}, "
+            f"{fit.n_used} tests at {fit.n_levels} normal stresses")
+
+
+def describe_locus(locus: YieldLocus) -> str:
+    values, se = locus.values(), locus.standard_errors or {}
+
+    def shown(key: str, fmt: str) -> str:
+        value, error = values[key], se.get(key, math.nan)
+        if not math.isfinite(value):
+            return "inf"
+        return f"{value:{fmt}}" + (f" +/- {error:{fmt}}" if math.isfinite(error) else "")
+
+    return (f"phi_lin = {shown('phi_lin_deg', '.2f')} deg, c = {shown('c_pa', '.0f')} Pa, "
+            f"phi_e = {shown('phi_e_deg', '.2f')} deg, sigma_1 = {shown('sigma_1_pa', '.0f')} "
+            f"Pa, sigma_c = {shown('sigma_c_pa', '.0f')} Pa, ffc = {shown('ffc', '.2f')} "
+            f"({locus.flowability()})")
+
+
+def resolve_target(config: Config) -> ResolvedTarget:
+    """The config with the values of its lab file typed in; ConfigError on a bad lab file."""
+    target = config.target
+    if target is None or (target.lab_tests is None and target.lab_yield_locus is None):
+        return ResolvedTarget(config)
+    with reading(config.source):
+        if target.lab_tests is not None:
+            return _from_lab_tests(config)
+        return _from_lab_locus(config)
+
+
+# -- reading a lab CSV -------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _Sheet:
+    path: Path
+    key: str  # the dotted config key that names the file
+    columns: tuple[str, ...]
+    rows: tuple[tuple[int, dict[str, str]], ...]  # (the file's line number, cell by column)
+
+    def refuse(self, message: str, row: int | None = None, column: str | None = None):
+        where = "".join([f", row {row}" if row is not None else "",
+                         f", column {column}" if column is not None else ""])
+        return Invalid(self.key, f"{self.path}{where}: {message}")
+
+    def number(self, row: int, cells: dict[str, str], column: str,
+               positive: bool = True) -> float | None:
+        """The cell as a finite number (> 0), or None when it is empty."""
+        text = cells.get(column, "")
+        if not text:
+            return None
+        if not _NUMBER.fullmatch(text):
+            raise self.refuse(f"expected a number, got {text[:40]!r}", row, column)
+        value = float(text)
+        if not math.isfinite(value):
+            raise self.refuse(f"expected a finite number, got {text[:40]!r}", row, column)
+        if positive and not value > 0:
+            raise self.refuse(f"expected a stress > 0 Pa, got {show(value)}", row, column)
+        return value
+
+    def required(self, row: int, cells: dict[str, str], column: str) -> float:
+        value = self.number(row, cells, column)
+        if value is None:
+            raise self.refuse("empty cell: expected a number", row, column)
+        return value
+
+
+def _read_sheet(config: Config, name: str, allowed: tuple[str, ...],
+                required: tuple[str, ...]) -> _Sheet:
+    key = f"target.{name}"
+    path = Path(config.source).parent / getattr(config.target, name)
+    try:
+        status = path.stat()
+    except OSError as err:
+        raise Invalid(key, f"{path}: cannot read: {err.strerror or err}") from None
+    if not stat.S_ISREG(status.st_mode):
+        raise Invalid(key, f"{path}: not a regular file: expected a CSV file")
+    if status.st_size > MAX_BYTES:
+        raise Invalid(key, f"{path}: {status.st_size} bytes, more than a lab sheet "
+                           f"({MAX_BYTES}): expected a CSV file of at most {MAX_TESTS} rows")
+    try:
+        text = path.read_bytes().decode("utf-8-sig")
+    except OSError as err:
+        raise Invalid(key, f"{path}: cannot read: {err.strerror or err}") from None
+    except UnicodeDecodeError:
+        raise Invalid(key, f"{path}: not UTF-8 text: expected a CSV file") from None
+    reader = csv.reader(io.StringIO(text))
+    header: tuple[str, ...] | None = None
+    rows = []
+    try:
+        for cells in reader:
+            cells = [cell.strip() for cell in cells]
+            if not any(cells) or cells[0].startswith("#"):
+                continue  # blank lines and comments
+            if header is None:
+                header = tuple(cells)
+                _check_header(path, key, header, allowed, required, reader.line_num)
+                continue
+            if len(cells) != len(header):
+                raise Invalid(key, f"{path}, row {reader.line_num}: {len(cells)} cells, the "
+                                   f"header has {len(header)}")
+            if len(rows) == MAX_TESTS:
+                raise Invalid(key, f"{path}, row {reader.line_num}: more than {MAX_TESTS} rows")
+            rows.append((reader.line_num, dict(zip(header, cells, strict=True))))
+    except csv.Error as err:
+        raise Invalid(key, f"{path}, row {reader.line_num}: not CSV: {err}") from None
+    if header is None:
+        raise Invalid(key, f"{path}: empty file: expected a header row with "
+                           f"{', '.join(required)}")
+    if not rows:
+        raise Invalid(key, f"{path}: no rows below the header: expected one row per "
+                           f"{'lab test' if name == 'lab_tests' else 'point'}")
+    return _Sheet(path, key, header, tuple(rows))
+
+
+def _check_header(path: Path, key: str, header: tuple[str, ...], allowed: tuple[str, ...],
+                  required: tuple[str, ...], line: int) -> None:
+    seen = set()
+    for column in header:
+        if column not in allowed:
+            hint = did_you_mean(column, allowed) or "; expected " + ", ".join(allowed)
+            raise Invalid(key, f"{path}, row {line}, column {column[:40]!r}: unknown "
+                               f"column{hint}")
+        if column in seen:
+            raise Invalid(key, f"{path}, row {line}, column {column}: given twice")
+        seen.add(column)
+    for column in required:
+        if column not in seen:
+            raise Invalid(key, f"{path}, column {column}: missing: the header (row {line}) "
+                               f"needs {', '.join(required)}")
+
+
+# -- target.lab_tests ----------------------------------------------------------------------------
+
+def _from_lab_tests(config: Config) -> ResolvedTarget:
+    target = config.target
+    sheet = _read_sheet(config, "lab_tests", TEST_COLUMNS, TEST_COLUMNS[:2])
+    sigma, peak, residual, samples = [], [], [], set()
+    for row, cells in sheet.rows:
+        normal = sheet.required(row, cells, "normal_stress_pa")
+        tau = sheet.required(row, cells, "peak_shear_stress_pa")
+        after = sheet.number(row, cells, "residual_shear_stress_pa")
+        if after is not None and after > tau:
+            raise sheet.refuse(f"residual shear stress {show(after)} Pa above the peak "
+                               f"{show(tau)} Pa of the same test", row,
+                               "residual_shear_stress_pa")
+        sigma.append(normal)
+        peak.append(tau)
+        residual.append(after)
+        if cells.get("sample"):
+            samples.add(cells["sample"])
+    lines = {"peak": (sigma, peak)}
+    if "residual_shear_stress_pa" in sheet.columns:
+        measured = [(s, r) for s, r in zip(sigma, residual, strict=True) if r is not None]
+        lines["residual"] = ([s for s, _ in measured], [r for _, r in measured])
+    elif target.strength == "residual":
+        raise sheet.refuse("missing: target.strength = 'residual' matches the residual line",
+                           column="residual_shear_stress_pa")
+    fitted = {strength: _fit(sheet, strength, *points) for strength, points in lines.items()}
+    primary = fitted[target.strength]
+    residual_fit = fitted.get("residual") if target.strength == "peak" else None
+    fits = {target.strength: primary} | ({"residual": residual_fit} if residual_fit else {})
+    if residual_fit is None and target.residual_phi_tol_deg is not None:
+        raise Invalid("target.residual_phi_tol_deg", f"is the tolerance of the residual line, "
+                      f"but {sheet.path} has no column residual_shear_stress_pa: add it or "
+                      "remove the key")
+    if residual_fit is not None and config.shear.stop_after_peak:
+        raise Invalid("shear.stop_after_peak", f"ends each test after its peak, but "
+                      f"{sheet.path} has a residual column, matched over the whole travel: set "
+                      "it to false (or remove the column)")
+    mean_tau = sum(peak) / len(peak)
+    values, derived = _line_values("", primary, target, mean_tau)
+    if residual_fit is not None:
+        more, more_derived = _line_values("residual_", residual_fit, target, mean_tau)
+        values |= more
+        derived += more_derived
+    resolved = replace(target, lab_tests=None, **values)
+    return ResolvedTarget(
+        replace(config, target=resolved), sheet.path, "lab_tests", len(sheet.rows),
+        len(samples), fits, None, derived, _notes(config, sheet, fits, sigma))
+
+
+def _fit(sheet: _Sheet, strength: str, sigma: list[float], tau: list[float]) -> LineFit:
+    try:
+        fit = fit_failure_line(sigma, tau, min_tests=MIN_LAB_TESTS)
+    except FitError as err:
+        column = f"{strength}_shear_stress_pa"
+        raise sheet.refuse(f"{err}: a lab line needs {MIN_LAB_TESTS} tests at 2 normal "
+                           "stresses", column=column) from None
+    if not 0 < fit.phi_deg < 90:
+        raise sheet.refuse(f"the {strength} line falls with the normal stress (phi "
+                           f"{fit.phi_deg:.3g} deg): check the columns",
+                           column=f"{strength}_shear_stress_pa")
+    return fit
+
+
+def _line_values(prefix: str, fit: LineFit, target: TargetSection,
+                 mean_tau: float) -> tuple[dict[str, float], tuple[str, ...]]:
+    """A line's target keys from its fit; the tolerances left out derived from it."""
+    values = {
+        f"{prefix}phi_deg": fit.phi_deg,
+        f"{prefix}c_pa": fit.c_pa,
+        f"{prefix}phi_se_deg": fit.phi_se_deg,
+        f"{prefix}c_se_pa": fit.c_se_pa,
+        f"{prefix}phi_c_cov_deg_pa": phi_c_covariance(fit),
+    }
+    derived = []
+    rules = {
+        f"{prefix}phi_tol_deg": max(half_width(fit.phi_ci_deg), PHI_TOL_FLOOR_DEG),
+        f"{prefix}c_tol_pa": max(half_width(fit.c_ci_pa), STRESS_TOL_FLOOR * mean_tau),
+    }
+    for key, rule in rules.items():
+        if getattr(target, key) is None:
+            values[key] = rule
+            derived.append(key)
+    return values, tuple(derived)
+
+
+def phi_c_covariance(fit: LineFit) -> float:
+    """Cov(phi_deg, c_pa) of a line by the delta method: d phi / d slope = 1 / (1 + slope^2)."""
+    return math.degrees(fit.slope_c_cov / (1.0 + fit.slope**2))
+
+
+def half_width(interval: tuple[float, float]) -> float:
+    return (interval[1] - interval[0]) / 2.0
+
+
+def _notes(config: Config, sheet: _Sheet, fits: dict[str, LineFit],
+           sigma: list[float]) -> tuple[str, ...]:
+    """What the user should know about the lab's line: stresses far from the simulation's,
+    a cohesion significantly below zero."""
+    notes = []
+    simulated = config.shear.normal_stresses
+    if max(sigma) < min(simulated) or min(sigma) > max(simulated):
+        notes.append(f"the lab's normal stresses ({show(min(sigma))} to {show(max(sigma))} Pa) "
+                     f"do not overlap the simulation's ({show(min(simulated))} to "
+                     f"{show(max(simulated))} Pa, shear.normal_stresses): kPa in a _pa column?")
+    for strength, fit in fits.items():
+        if fit.c_ci_pa[1] < 0:
+            notes.append(f"the lab's {strength} c ({fit.c_pa:.0f} Pa) is significantly below "
+                         f"0 (its 95% interval ends at {fit.c_ci_pa[1]:.0f} Pa): a curved "
+                         f"envelope, or a column of {sheet.path} in other units")
+    return tuple(notes)
+
+
+# -- target.lab_yield_locus ----------------------------------------------------------------------
+
+def _from_lab_locus(config: Config) -> ResolvedTarget:
+    target = config.target
+    sheet = _read_sheet(config, "lab_yield_locus", LOCUS_COLUMNS, LOCUS_COLUMNS)
+    samples = _samples(sheet)
+    try:
+        locus = evaluate_yield_locus(samples)
+    except ValueError as err:
+        raise sheet.refuse(f"no yield locus: {err}") from None
+    preshear = config.shear.preshear_normal_stress
+    if abs(locus.preshear_normal_stress_pa - preshear) > 0.05 * preshear:
+        raise Invalid("shear.preshear_normal_stress", f"{show(preshear)} Pa, but the samples of "
+                      f"{sheet.path} were pre-sheared at {locus.preshear_normal_stress_pa:.6g} "
+                      "Pa: a yield locus depends on its pre-shear, so set it to the lab's")
+    fit = locus.fit
+    mean_tau = sum(sum(seed.tau_pa) for seed in samples) / fit.n_used
+    values, derived = _line_values("", fit, target, mean_tau)
+    notes = []
+    found = locus.values()
+    errors = locus.standard_errors or {}
+    dof = len(samples) - 1
+    t = float(stats.t.ppf(0.5 + CONFIDENCE / 2, dof)) if dof > 0 else math.nan
+    for name, (value_key, tolerance_key, se_key) in LOCUS_TARGET_KEYS.items():
+        value, se = found[value_key], errors.get(value_key, math.nan)
+        if name != "phi_e" and not locus.cohesive():
+            notes.append(f"{name} is not a target: the lab's locus has no cohesion "
+                         f"significantly above 0, so it is free flowing")
+            continue
+        values |= {value_key: value, se_key: se if math.isfinite(se) else 0.0}
+        if getattr(target, tolerance_key) is None:
+            if not math.isfinite(se):
+                raise Invalid(f"target.{tolerance_key}", f"missing: {sheet.path} has one "
+                              f"sample, so {name} has no standard error to derive its "
+                              "tolerance from: give it, or add samples")
+            floor = LOCUS_UNITS[name][1]
+            least = (PHI_TOL_FLOOR_DEG if floor is None else
+                     floor * (mean_tau if name == "sigma_c" else value))
+            values[tolerance_key] = max(t * se, least)
+            derived += (tolerance_key,)
+    mohr = locus.mohr
+    if mohr.preshear_above_yield_locus or mohr.preshear_far_below_yield_locus:
+        where = "above" if mohr.preshear_above_yield_locus else "far below"
+        notes.append(f"the pre-shear point is {where} the lab's locus: check its preshear rows")
+    resolved = replace(target, lab_yield_locus=None, **values)
+    return ResolvedTarget(
+        replace(config, target=resolved), sheet.path, "lab_yield_locus", len(sheet.rows),
+        len(samples), {"peak": fit}, locus, derived, tuple(notes))
+
+
+def _samples(sheet: _Sheet) -> list[SeedLocus]:
+    """Each sample's pre-shear point and failure points, in the order they first appear."""
+    preshear: dict[str, tuple[int, float, float]] = {}
+    failures: dict[str, list[tuple[int, float, float]]] = {}
+    for row, cells in sheet.rows:
+        sample, kind = cells["sample"], cells["kind"]
+        if not sample:
+            raise sheet.refuse("empty cell: expected the sample's name", row, "sample")
+        if kind not in LOCUS_KINDS:
+            raise sheet.refuse(f"expected preshear or failure, got {kind[:40]!r}"
+                               f"{did_you_mean(kind, LOCUS_KINDS)}", row, "kind")
+        point = (row, sheet.required(row, cells, "normal_stress_pa"),
+                 sheet.required(row, cells, "shear_stress_pa"))
+        failures.setdefault(sample, [])
+        if kind == "failure":
+            failures[sample].append(point)
+        elif sample in preshear:
+            raise sheet.refuse(f"a second preshear row of sample {sample!r} (the first is row "
+                               f"{preshear[sample][0]}): one pre-shear per sample", row, "kind")
+        else:
+            preshear[sample] = point
+    loci = []
+    for sample, points in failures.items():
+        if sample not in preshear:
+            raise sheet.refuse(f"sample {sample!r} has no preshear row: each sample needs its "
+                               "pre-shear point", column="kind")
+        _, sigma_pre, tau_pre = preshear[sample]
+        for row, sigma, _ in points:
+            if sigma >= sigma_pre:
+                raise sheet.refuse(f"failure point at {show(sigma)} Pa, not below the "
+                                   f"pre-shear normal stress {show(sigma_pre)} Pa of sample "
+                                   f"{sample!r}", row, "normal_stress_pa")
+        if len({sigma for _, sigma, _ in points}) < 2:
+            raise sheet.refuse(f"sample {sample!r} has failure points at "
+                               f"{len({s for _, s, _ in points})} normal stress(es): a locus "
+                               "needs 2 per sample", column="normal_stress_pa")
+        loci.append(SeedLocus(sigma_pre, tau_pre, tuple(s for _, s, _ in points),
+                              tuple(t for _, _, t in points)))
+    return loci
+
