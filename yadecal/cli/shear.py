@@ -154,8 +154,10 @@ def _echo_yield_locus(out: Path) -> None:
         f"c = {value('c_pa', '.0f')} Pa, phi_e = {value('phi_e_deg', '.2f')} deg, "
         f"sigma_1 = {value('sigma_1_pa', '.3g', 1e-3)} kPa, "
         f"sigma_c = {value('sigma_c_pa', '.3g', 1e-3)} kPa, ffc = {value('ffc', '.2f')} "
-        f"({locus['n_seeds']} seed(s))"
+        f"({locus['flowability']}; {locus['n_seeds']} seed(s))"
         + (" [pre-shear point above the locus]" if locus["preshear_above_yield_locus"] else "")
+        + (" [pre-shear point far below the locus]"
+           if locus["preshear_far_below_yield_locus"] else "")
     )
 
 

@@ -16,6 +16,8 @@ import numpy as np
 from yadecal.line.fitting import LineFit, fit_failure_line
 from yadecal.sim.store import json_safe
 
+CONVENTION = ("sigma_1: the smaller Mohr circle through the pre-shear point tangent to the "
+              "linearised locus (Schulze)")
 REPORTED = (
     "preshear_normal_stress_pa",
     "preshear_shear_stress_pa",
@@ -26,6 +28,24 @@ REPORTED = (
     "sigma_c_pa",
     "ffc",
 )
+
+
+# A cohesion at most this fraction of the pre-shear's shear stress is the rounding noise of a
+# cohesionless locus (a fit's intercept is exact to about 1e-12 of it): no unconfined strength.
+ROUNDING = 1e-9
+# A pre-shear point below this fraction of the locus at its normal stress is far below it: the
+# steady state lies on the locus's end, so a point that low is a pre-shear that never got there.
+FAR_BELOW = 0.75
+# Jenike's classes of the flow function ffc = sigma_1 / sigma_c: (upper bound, name).
+FLOW_CLASSES = ((1.0, "not flowing"), (2.0, "very cohesive"), (4.0, "cohesive"),
+                (10.0, "easy flowing"), (math.inf, "free flowing"))
+
+
+def flowability(ffc: float) -> str:
+    """Jenike's class of a flow function; an infinite one (no cohesion) is free flowing."""
+    if math.isnan(ffc):
+        return "unknown"
+    return next(name for bound, name in FLOW_CLASSES if ffc < bound or bound == math.inf)
 
 
 @dataclass(frozen=True)
@@ -45,6 +65,8 @@ class MohrResult:
     phi_e_deg: float
     # No circle through the pre-shear point touches the locus; the limiting circle was used.
     preshear_above_yield_locus: bool
+    # The pre-shear point lies below FAR_BELOW of the locus at sigma_pre (ffc then misleads).
+    preshear_far_below_yield_locus: bool = False
 
 
 def mohr_evaluation(
@@ -57,7 +79,7 @@ def mohr_evaluation(
     it on either side of sigma_pre: the locus ends at the pre-shear point, so the one touching
     it left of sigma_pre (the smaller) is the steady-state circle. A pre-shear point above the
     locus has no such circle: the one tangent to the locus at sigma_pre (the point lowered onto
-    it) is used.
+    it) is used. A c within ROUNDING of zero is zero: sigma_c 0, ffc infinite.
     """
     if not 0.0 < phi_lin_deg < 90.0:
         raise ValueError(f"phi_lin must be between 0 and 90 degrees, got {phi_lin_deg:.6g}")
@@ -87,7 +109,8 @@ def mohr_evaluation(
             f"pre-shear point ({sigma_pre:.6g}, {tau_pre:.6g}) Pa is too weak for this locus"
         )
     sigma_1 = centre + radius
-    sigma_c = 2.0 * c_pa * cos_phi / (1.0 - sin_phi) if c_pa > 0.0 else 0.0
+    cohesive = c_pa > ROUNDING * tau_pre
+    sigma_c = 2.0 * c_pa * cos_phi / (1.0 - sin_phi) if cohesive else 0.0
     return MohrResult(
         sigma_c_pa=sigma_c,
         sigma_1_pa=sigma_1,
@@ -97,6 +120,7 @@ def mohr_evaluation(
         ffc=sigma_1 / sigma_c if sigma_c > 0.0 else math.inf,
         phi_e_deg=math.degrees(math.asin(radius / centre)),
         preshear_above_yield_locus=tau_pre > locus_at_pre,
+        preshear_far_below_yield_locus=tau_pre < FAR_BELOW * locus_at_pre,
     )
 
 
@@ -130,6 +154,16 @@ class YieldLocus:
             self.fit, self.mohr, self.preshear_normal_stress_pa, self.preshear_shear_stress_pa
         )
 
+    def cohesive(self) -> bool:
+        """c significantly above 0 (its 95% interval, when the fit has one) and above the
+        rounding noise: else the locus is cohesionless and its ffc no measured number."""
+        low = self.fit.c_ci_pa[0]
+        return self.mohr.sigma_c_pa > 0.0 and (low > 0.0 or not math.isfinite(low))
+
+    def flowability(self) -> str:
+        """Jenike's class of the locus; a cohesionless one is free flowing."""
+        return flowability(self.mohr.ffc) if self.cohesive() else "free flowing"
+
     def to_json(self) -> dict:
         """The REPORTED values with ``_se`` companions; non-finite numbers become null."""
         data: dict = {}
@@ -142,6 +176,10 @@ class YieldLocus:
             r2=self.fit.r2,
             sigma_2_pa=self.mohr.sigma_2_pa,
             preshear_above_yield_locus=self.mohr.preshear_above_yield_locus,
+            preshear_far_below_yield_locus=self.mohr.preshear_far_below_yield_locus,
+            cohesive=self.cohesive(),
+            flowability=self.flowability(),
+            convention=CONVENTION,
             per_seed=list(self.per_seed),
         )
         return json_safe(data)
@@ -221,6 +259,8 @@ def _seed_summary(seed: SeedLocus) -> dict:
     fit, mohr, sigma_pre, tau_pre = _evaluate((seed,))
     summary: dict = {"seed": seed.seed} | _values(fit, mohr, sigma_pre, tau_pre)
     summary["preshear_above_yield_locus"] = mohr.preshear_above_yield_locus
+    summary["preshear_far_below_yield_locus"] = mohr.preshear_far_below_yield_locus
+    summary["flowability"] = flowability(mohr.ffc)
     return summary
 
 
