@@ -80,16 +80,15 @@ class ResolvedTarget:
             f"{key} = {getattr(target, key):.3g}{' ' + unit if unit else ''}"
             + (" (derived)" if key in self.derived else "")
             for key, unit in tolerances.items())
-        rule = (" (derived: half the width of the lab's 95% interval, at least a floor; see "
-                "docs/lab-target.md)") if self.derived else ""
+        rule = ("; derived = half the width of the lab's 95% interval, at least a floor "
+                "(docs/lab-target.md)") if self.derived else ""
         lines.append(f"target tolerances: {shown}{rule}")
         return lines + [f"note: {note}" for note in self.notes]
 
     def to_json(self) -> dict:
         """target.json: the target as used, its source and, for a lab file, its fits."""
         target = self.config.target
-        data: dict = {key: value for key, value in asdict(target).items()
-                      if value is not None and key not in ("lab_tests", "lab_yield_locus")}
+        data = _as_used(target)
         data["source"] = ({"kind": "typed"} if self.lab_file is None else {
             "kind": self.lab_key, "file": str(self.lab_file), "n_tests": self.n_tests,
             "n_samples": self.n_samples})
@@ -100,6 +99,17 @@ class ResolvedTarget:
             data["lab_yield_locus"] = self.locus.to_json()
         data["notes"] = list(self.notes)
         return json_safe(data)
+
+
+def _as_used(target: TargetSection) -> dict:
+    """The target's keys that take part: no lab keys, no errors of values not matched."""
+    unused = {"lab_tests", "lab_yield_locus"}
+    if not target.has_residual():
+        unused |= {key for key in asdict(target) if key.startswith("residual_")}
+    unused |= {se for value, _, se in LOCUS_TARGET_KEYS.values()
+               if getattr(target, value) is None}
+    return {key: value for key, value in asdict(target).items()
+            if value is not None and key not in unused}
 
 
 def describe_fit(fit: LineFit) -> str:
