@@ -6,6 +6,7 @@ on test_calibrate's TEST DOUBLE of the evaluator.
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
 
@@ -13,6 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from click.testing import CliRunner
+from scipy import stats
 
 from tests.conftest import tiny_data, write_toml
 from tests.test_calibrate import (
@@ -328,3 +330,24 @@ def test_calibrate_aims_at_the_lab_line_and_says_so(tmp_path):
     assert written["phi_tol_deg"] == 0.5 and written["derived_tolerances"] == ["c_tol_pa"]
     assert "status: CONVERGED" in done.output
     assert calibrate_command.TARGET_WITHOUT_ERRORS not in done.output
+
+
+def test_derived_locus_tolerances_are_t_jackknife_errors_with_a_floor(tmp_path):
+    samples = sheet_samples(n=4)
+    resolved = resolve_target(load_config(locus_config(tmp_path, samples)))
+    target, se = resolved.config.target, evaluate_yield_locus(samples).standard_errors
+    t = stats.t.ppf(0.975, len(samples) - 1)
+    assert target.phi_e_tol_deg == pytest.approx(max(t * se["phi_e_deg"], PHI_TOL_FLOOR_DEG))
+    assert target.ffc_tol == pytest.approx(max(t * se["ffc"], 0.05 * target.ffc))
+    assert {"sigma_c_tol_pa", "ffc_tol", "phi_e_tol_deg"} <= set(resolved.derived)
+    shown = "\n".join(resolved.messages())
+    assert "target: yield locus of" in shown and "ffc_tol = " in shown
+
+
+def test_shear_prints_the_flowability_and_the_far_below_flag(tmp_path, capsys):
+    low = evaluate_yield_locus(sheet_samples(tau_pre=1.5e3))
+    (tmp_path / "yield_locus.json").write_text(json.dumps(low.to_json()))
+    importlib.import_module("yadecal.cli.shear")._echo_yield_locus(tmp_path)
+    printed = capsys.readouterr().out
+    assert f"({low.flowability()}; 3 seed(s))" in printed
+    assert "[pre-shear point far below the locus]" in printed

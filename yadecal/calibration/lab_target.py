@@ -39,8 +39,7 @@ _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 TEST_COLUMNS = ("normal_stress_pa", "peak_shear_stress_pa", "residual_shear_stress_pa", "sample")
 LOCUS_COLUMNS = ("sample", "kind", "normal_stress_pa", "shear_stress_pa")
 LOCUS_KINDS = ("preshear", "failure")
-LOCUS_UNITS = {"sigma_c": ("Pa", STRESS_TOL_FLOOR), "ffc": ("", FFC_TOL_FLOOR),
-               "phi_e": ("deg", None)}
+LOCUS_UNITS = {"sigma_c": "Pa", "ffc": "", "phi_e": "deg"}
 
 
 @dataclass(frozen=True)
@@ -75,7 +74,7 @@ class ResolvedTarget:
         if target.has_residual():
             tolerances |= {"residual_phi_tol_deg": "deg", "residual_c_tol_pa": "Pa"}
         for name, keys in target.locus_keys().items():
-            tolerances[keys[1]] = LOCUS_UNITS[name][0]
+            tolerances[keys[1]] = LOCUS_UNITS[name]
         shown = ", ".join(
             f"{key} = {getattr(target, key):.3g}{' ' + unit if unit else ''}"
             + (" (derived)" if key in self.derived else "")
@@ -380,26 +379,25 @@ def _from_lab_locus(config: Config) -> ResolvedTarget:
     mean_tau = sum(sum(seed.tau_pa) for seed in samples) / fit.n_used
     values, derived = _line_values("", fit, target, mean_tau)
     notes = []
-    found = locus.values()
-    errors = locus.standard_errors or {}
+    if not locus.cohesive():
+        notes.append("sigma_c and ffc are not targets: the lab's locus has no cohesion "
+                     "significantly above 0, so it is free flowing")
+    found, errors = locus.values(), locus.standard_errors or {}
     dof = len(samples) - 1
     t = float(stats.t.ppf(0.5 + CONFIDENCE / 2, dof)) if dof > 0 else math.nan
     for name, (value_key, tolerance_key, se_key) in LOCUS_TARGET_KEYS.items():
-        value, se = found[value_key], errors.get(value_key, math.nan)
         if name != "phi_e" and not locus.cohesive():
-            notes.append(f"{name} is not a target: the lab's locus has no cohesion "
-                         f"significantly above 0, so it is free flowing")
             continue
+        value, se = found[value_key], errors.get(value_key, math.nan)
         values |= {value_key: value, se_key: se if math.isfinite(se) else 0.0}
         if getattr(target, tolerance_key) is None:
             if not math.isfinite(se):
                 raise Invalid(f"target.{tolerance_key}", f"missing: {sheet.path} has one "
                               f"sample, so {name} has no standard error to derive its "
                               "tolerance from: give it, or add samples")
-            floor = LOCUS_UNITS[name][1]
-            least = (PHI_TOL_FLOOR_DEG if floor is None else
-                     floor * (mean_tau if name == "sigma_c" else value))
-            values[tolerance_key] = max(t * se, least)
+            floor = {"sigma_c": STRESS_TOL_FLOOR * mean_tau, "ffc": FFC_TOL_FLOOR * value,
+                     "phi_e": PHI_TOL_FLOOR_DEG}[name]
+            values[tolerance_key] = max(t * se, floor)
             derived += (tolerance_key,)
     mohr = locus.mohr
     if mohr.preshear_above_yield_locus or mohr.preshear_far_below_yield_locus:
