@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from yadecal.calibration.lab_target import resolve_target
 from yadecal.config import (
     COHESION_PARAMETERS,
     MATERIAL_PARAMETERS,
@@ -200,7 +201,7 @@ def test_bad_config_names_the_key(path):
         line[2:].split(": ", 1) for line in path.read_text().splitlines() if line.startswith("# ")
     )
     with pytest.raises(ConfigError) as caught:
-        load_config(path)
+        resolve_target(load_config(path))  # a lab file's mistakes show once it is read
     err = caught.value
     assert printable(err.key) == header["expect"]  # the header holds the key as printed
     assert str(err).startswith(f"{path}: ")
