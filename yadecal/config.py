@@ -428,9 +428,12 @@ def _check_target_source(config: Config) -> None:
                 check = _TARGET_CHECKS[name]
                 raise _Invalid(f"target.{name}", f"missing required key; expected "
                                f"{check.describe()} (or give target.lab_tests)")
-        if abs(target.phi_c_cov_deg_pa) > target.phi_se_deg * target.c_se_pa:
-            raise _Invalid("target.phi_c_cov_deg_pa", "expected at most phi_se_deg x c_se_pa "
-                           "in size (a correlation within [-1, 1])")
+        for line in ("", "residual_"):
+            errors = getattr(target, f"{line}phi_se_deg") * getattr(target, f"{line}c_se_pa")
+            if abs(getattr(target, f"{line}phi_c_cov_deg_pa")) > errors:
+                raise _Invalid(f"target.{line}phi_c_cov_deg_pa", f"expected at most "
+                               f"{line}phi_se_deg x {line}c_se_pa in size (a correlation "
+                               "within [-1, 1])")
         return
     typed = next((key for key in LAB_GIVES[labs[0]] if getattr(target, key) not in (None, 0)),
                  None)
