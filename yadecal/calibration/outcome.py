@@ -115,6 +115,7 @@ def build_outcome(
         caveat=_caveat(status, identification),
         model={
             "noise_sd_pa": fit.noise_sd_pa if fit else math.nan,
+            "phi_c_correlation": _phi_c_correlation(fit) if fit else math.nan,  # for a band
             "n_tests": fit.n_tests if fit else 0,
             "n_failed": evidence.spent - len(evidence.primary()[2]),  # tests without a strength
             "effective_tests": fit.effective_tests if fit else 0.0,
@@ -129,6 +130,15 @@ def build_outcome(
                 strict=True)
         ],
     )
+
+
+def _phi_c_correlation(fit) -> float:
+    """Correlation of the model's phi and c at its centre: with their standard errors it
+    gives the band of the model's line tau(sigma)."""
+    gradient = fit.macro_gradient(fit.center)[[PHI, C]]
+    covariance = gradient @ fit.covariance @ gradient.T
+    scale = math.sqrt(covariance[0, 0] * covariance[1, 1])
+    return float(covariance[0, 1] / scale) if scale > 0 else math.nan
 
 
 def _parameter_se(identification: Identification, parameters) -> dict[str, float]:

@@ -21,10 +21,12 @@ from yadecal.calibration.calibrator import (
     default_scale,
     measure_lines,
 )
+from yadecal.calibration.card import write_card
 from yadecal.calibration.journal import Journal
 from yadecal.calibration.plan import PILOT_LINES, Plan, make_plan
 from yadecal.calibration.plots import plot_convergence
 from yadecal.calibration.problem import LocusTarget, point_key
+from yadecal.calibration.report import FinalLines, core_hours, plot_final_lines, write_summary
 from yadecal.config import Config
 from yadecal.line.failure_line import LineRun, design, fit_records, write_outputs
 from yadecal.sim.engine import find_engine
@@ -175,8 +177,7 @@ class YadeEvaluator:
         evaluations = []
         for index, (point, replicate) in enumerate(zip(points, replicates, strict=True)):
             line = fit_records(records[index * per_line:(index + 1) * per_line])
-            if replicate == 0:
-                self.lines[point_key(point)] = line
+            self.lines[(point_key(point), replicate)] = line
             evaluations.append(self._measure(line))
         return evaluations
 
@@ -186,11 +187,12 @@ class YadeEvaluator:
         values = (fit.phi_deg, fit.c_pa, fit.phi_se_deg, fit.c_se_pa) if fit else (nan,) * 4
         return LineEvaluation(*values, n_tests=len(line.records), line=line)
 
-    def line_at(self, point: dict[str, float]) -> LineRun:
-        """The failure line at a point, from this session or (after a resume) the store."""
-        key = point_key(point)
+    def line_at(self, point: dict[str, float], replicate: int = 0) -> LineRun:
+        """A failure line at a point (replicate r: the r-th next block of seeds), from this
+        session or (after a resume) the store."""
+        key = (point_key(point), replicate)
         if key not in self.lines:
-            self([point])
+            self([point], [replicate])
         return self.lines[key]
 
 
@@ -224,15 +226,28 @@ def run_pilot(config: Config, out: Path, executor: Executor, jobs: int, log) -> 
 
 
 def write_report(config: Config, outcome: Outcome, evaluator: YadeEvaluator, out: Path) -> None:
-    """calibration.json, iterations.csv, convergence.png and the final failure line."""
-    final = evaluator.line_at(outcome.parameters)
+    """calibration.json, iterations.csv, convergence.png, the material card, report.md and
+    final/: every line measured at the calibrated point, pooled."""
+    key = point_key(outcome.parameters)
+    replicates = sorted({it["replicate"] for it in outcome.iterations
+                         if point_key(it["parameters"]) == key}) or [0]
+    final = FinalLines.of([(r, evaluator.line_at(outcome.parameters, r)) for r in replicates])
     final_dir = out / "final"
     final_dir.mkdir(exist_ok=True)
-    write_outputs(final, config.with_material(**outcome.parameters), final_dir)
+    write_outputs(final.pooled, config.with_material(**outcome.parameters), final_dir)
+    plot_final_lines(final, outcome, config, final_dir / "failure_line.png")
     report = outcome.to_dict()
-    fit = final.fits.get(config.target.strength)
+    fit = final.pooled.fits.get(config.target.strength)
     if fit is not None:
         report["final_failure_line"] = fit.to_dict()
+    report["final_lines"] = [
+        {"replicate": r, "n_tests": len(line.records),
+         "fit": line.fits[config.target.strength].to_dict()
+         if config.target.strength in line.fits else None}
+        for r, line in final.lines
+    ]
+    hours = core_hours(evaluator.store, config.yade.threads)
+    report["core_hours"] = hours
     report["target"] = dataclasses.asdict(config.target)
     write_json_atomic(out / "calibration.json", json_safe(report))
     rows = [
@@ -242,5 +257,7 @@ def write_report(config: Config, outcome: Outcome, evaluator: YadeEvaluator, out
     ]
     table = pd.DataFrame(rows)
     write_atomic(out / "iterations.csv", lambda tmp: table.to_csv(tmp, index=False))
-    plot_convergence(outcome.iterations, problem_of(config).target, out / "convergence.png")
-
+    problem = problem_of(config)
+    plot_convergence(outcome.iterations, problem.target, out / "convergence.png")
+    write_card(config, outcome, out)
+    write_summary(config, outcome, final, hours, problem.parameters, out)

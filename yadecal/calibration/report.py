@@ -1,0 +1,268 @@
+"""The one-page report of a calibration (report.md, report.png) and the figure of final/:
+every test measured at the calibrated point, line by line, their pooled fit, the local
+model's line and the target, each with its band, so the figure shows what the status says.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from yadecal.calibration.outcome import Outcome
+from yadecal.calibration.problem import Parameter
+from yadecal.config import Config
+from yadecal.line.failure_line import LineRun, fit_records
+from yadecal.line.fitting import LineFit
+from yadecal.sim.store import RunStore, write_atomic
+
+Z95 = 1.96
+KPA = 1e-3
+
+
+@dataclass(frozen=True)
+class FinalLines:
+    """The lines of new seeds measured at the calibrated point (replicate r: seeds
+    shear.seed + r * repeats, ...) and the fit of all their tests together."""
+
+    lines: tuple[tuple[int, LineRun], ...]
+    pooled: LineRun
+
+    @classmethod
+    def of(cls, lines: list[tuple[int, LineRun]]) -> FinalLines:
+        return cls(tuple(lines), fit_records([r for _, line in lines for r in line.records]))
+
+    def n_tests(self) -> int:
+        return len(self.pooled.records)
+
+
+def core_hours(store: RunStore, threads: int) -> float:
+    """Core-hours of the YADE processes in the store: every attempt of every test (with the
+    consolidation and pre-shear it ran), every sample preparation, times yade.threads."""
+    seconds = 0.0
+    for _, result in store.results("tests"):
+        attempts = result.get("attempts") or [result]
+        seconds += sum(float(a.get("wall_time_s") or 0.0) for a in attempts)
+    seconds += sum(float(r.get("wall_time_s") or 0.0) for _, r in store.results("samples"))
+    return threads * seconds / 3600.0
+
+
+def _model_band(outcome: Outcome, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The local model's line at the calibrated point and its 95% band, from the standard
+    errors of phi and c and their correlation (taken as 0 when the model has none)."""
+    slope = math.tan(math.radians(outcome.phi_deg))
+    slope_se = (1.0 + slope**2) * math.radians(outcome.phi_se_deg)
+    rho = outcome.model.get("phi_c_correlation", math.nan)
+    rho = rho if rho is not None and math.isfinite(rho) else 0.0
+    centre = outcome.c_pa + slope * sigma
+    var = (outcome.c_se_pa**2 + (sigma * slope_se) ** 2
+           + 2.0 * sigma * rho * outcome.c_se_pa * slope_se)
+    half = Z95 * np.sqrt(np.clip(var, 0.0, None))
+    return centre, centre - half, centre + half
+
+
+def _target_band(phi: float, c: float, phi_tol: float, c_tol: float, sigma: np.ndarray):
+    """The lines the tolerance allows: phi +/- phi_tol with c +/- c_tol."""
+    corners = [np.tan(np.radians(phi + dp)) * sigma + c + dc
+               for dp in (-phi_tol, phi_tol) for dc in (-c_tol, c_tol)]
+    return np.min(corners, axis=0), np.max(corners, axis=0)
+
+
+def _fit_text(fit: LineFit) -> str:
+    se = (f" ± {fit.phi_se_deg:.1f}" if math.isfinite(fit.phi_se_deg) else "",
+          f" ± {fit.c_se_pa:.0f}" if math.isfinite(fit.c_se_pa) else "")
+    return f"φ = {fit.phi_deg:.1f}°{se[0]}, c = {fit.c_pa:.0f}{se[1]} Pa"
+
+
+def draw_final_lines(ax, final: FinalLines, outcome: Outcome, config: Config) -> None:
+    """Tests of each line at the calibrated point, their pooled fit, the model and the target,
+    each with its 95% band or tolerance, labelled."""
+    strength, target = config.target.strength, config.target
+    column = f"{strength}_shear_stress_pa"
+    table = final.pooled.table()
+    ok = table[table["status"] == "ok"]
+    sigma_max = float(ok["normal_stress_pa"].max()) if len(ok) else 1.0
+    sigma = np.linspace(0.0, 1.1 * sigma_max, 100)
+    markers = "os^vD<>ph*"
+    repeats = config.shear.repeats
+    for k, (replicate, line) in enumerate(final.lines):
+        tests = line.table()
+        tests = tests[tests["status"] == "ok"]
+        first = config.shear.seed + replicate * repeats
+        fit = line.fits.get(strength)
+        seeds = f"seed {first}" if repeats == 1 else f"seeds {first}..{first + repeats - 1}"
+        label = (f"line {k + 1}, {seeds}"
+                 + (f": {_fit_text(fit)}" if fit else ""))
+        ax.plot(tests["normal_stress_pa"] * KPA, tests[column] * KPA, markers[k % len(markers)],
+                alpha=0.6, markersize=5, label=label)
+    pooled = final.pooled.fits.get(strength)
+    if pooled is not None:
+        ax.plot(sigma * KPA, pooled.predict(sigma) * KPA, color="black",
+                label=f"all {final.n_tests()} tests pooled: {_fit_text(pooled)}")
+        low, high = pooled.confidence_band(sigma)
+        if np.isfinite(low).all() and np.isfinite(high).all():
+            ax.fill_between(sigma * KPA, low * KPA, high * KPA, color="black", alpha=0.12)
+    if math.isfinite(outcome.phi_deg) and math.isfinite(outcome.c_pa):
+        centre, low, high = _model_band(outcome, sigma)
+        ax.plot(sigma * KPA, centre * KPA, color="tab:red", linestyle="--",
+                label=f"local model ({outcome.model['n_tests']} tests): φ = {outcome.phi_deg:.1f}°"
+                f" ± {outcome.phi_se_deg:.1f}, c = {outcome.c_pa:.0f} ± {outcome.c_se_pa:.0f} Pa")
+        ax.fill_between(sigma * KPA, low * KPA, high * KPA, color="tab:red", alpha=0.15)
+    low, high = _target_band(target.phi_deg, target.c_pa, target.phi_tol_deg, target.c_tol_pa,
+                             sigma)
+    ax.plot(sigma * KPA, (np.tan(np.radians(target.phi_deg)) * sigma + target.c_pa) * KPA,
+            color="tab:green", linestyle=":",
+            label=f"target: φ = {target.phi_deg:.1f}° ± {target.phi_tol_deg:g}, "
+            f"c = {target.c_pa:.0f} ± {target.c_tol_pa:.0f} Pa")
+    ax.fill_between(sigma * KPA, low * KPA, high * KPA, color="tab:green", alpha=0.12)
+    ax.set_xlabel("normal stress σ [kPa]")
+    ax.set_ylabel(f"{strength} shear stress τ [kPa]")
+    ax.set_xlim(left=0)
+    ax.set_title(f"{strength} failure line at the calibrated point (values ± 1 se, bands 95%)",
+                 fontsize="medium")
+    ax.legend(fontsize="x-small", loc="upper left")
+    ax.grid(alpha=0.3)
+
+
+def _save(figure: Figure, path: Path) -> None:
+    write_atomic(path, lambda tmp: figure.savefig(tmp, dpi=120, format="png"))
+
+
+def plot_final_lines(final: FinalLines, outcome: Outcome, config: Config, path: Path) -> None:
+    figure = Figure(figsize=(8, 6), layout="constrained")
+    draw_final_lines(figure.subplots(), final, outcome, config)
+    _save(figure, path)
+
+
+def _draw_intervals(ax, outcome: Outcome, parameters: tuple[Parameter, ...]) -> None:
+    """Each parameter's 95% interval as a share of its range (on its scale)."""
+    reports = outcome.identification.parameters
+    for row, (report, parameter) in enumerate(zip(reports, parameters, strict=True)):
+        low, high = parameter.to_unit(report.low), parameter.to_unit(report.high)
+        colour = "tab:blue" if report.identified else "tab:gray"
+        ax.plot([low, high], [row, row], color=colour, linewidth=6, alpha=0.5)
+        ax.plot(parameter.to_unit(report.value), row, "o", color="black")
+        verdict = "identified" if report.identified else "not identified"
+        ax.annotate(f"{report.name} = {report.value:.4g} [{report.low:.3g}, {report.high:.3g}]:"
+                    f" {verdict}", (0.0, row + 0.3), fontsize="x-small")
+    ax.set_xlim(-0.05, 1.05)
+    ax.set_ylim(-0.6, len(reports) - 0.2)
+    ax.set_yticks([])
+    ax.set_xlabel("position in the range (0 = min, 1 = max, on its scale)")
+    ax.set_title("parameters: 95% interval (blue: identified) and calibrated value",
+                 fontsize="medium")
+
+
+def plot_report(final: FinalLines, outcome: Outcome, config: Config,
+                parameters: tuple[Parameter, ...], path: Path) -> None:
+    figure = Figure(figsize=(8, 9), layout="constrained")
+    lines_ax, intervals_ax = figure.subplots(2, 1, height_ratios=(3, 1.2))
+    draw_final_lines(lines_ax, final, outcome, config)
+    _draw_intervals(intervals_ax, outcome, parameters)
+    _save(figure, path)
+
+
+def _pm(value: float, se: float, spec: str) -> str:
+    if not math.isfinite(value):
+        return "unknown"
+    if not math.isfinite(se):
+        return f"{value:{spec}} (no standard error)"
+    return f"{value:{spec}} ± {Z95 * se:{spec}}"
+
+
+def _psd_lines(particles) -> list[str]:
+    """The size distribution of the scene: the PSD keys when the config has them, else the
+    radius and its fuzz."""
+    sizes = getattr(particles, "psd_sizes_m", None)
+    passing = getattr(particles, "psd_passing", None)
+    source = getattr(particles, "psd_file", None)
+    scale = getattr(particles, "size_scale", None)
+    lines = []
+    if sizes and passing:
+        pairs = ", ".join(f"{s * 1e3:.4g} mm: {p:.3g}" for s, p in zip(sizes, passing,
+                                                                         strict=False))
+        lines.append(f"- PSD (size: fraction passing): {pairs}")
+    if source:
+        lines.append(f"- PSD file: `{source}`")
+    if scale not in (None, 1, 1.0):
+        lines.append(f"- sizes scaled by {scale:g}")
+    if not lines:
+        lines.append(f"- radius {particles.radius * 1e3:.4g} mm, uniform ± "
+                     f"{particles.radius_rel_fuzz:.0%} (no PSD given)")
+    return lines
+
+
+def report_markdown(config: Config, outcome: Outcome, final: FinalLines, hours: float) -> str:
+    """report.md: target against achieved, parameters, scene, tests and cost on one page."""
+    strength = config.target.strength
+    pooled = final.pooled.fits.get(strength)
+    rows = ["| value | target ± tolerance | local model ± 95% | within |",
+            "|---|---|---|---|"]
+    for macro in outcome.macros:
+        spec = ".2f" if macro["unit"] == "deg" else ".4g"
+        within = abs(macro["value"] - macro["target"]) <= macro["tolerance"]
+        rows.append(f"| {macro['name']} [{macro['unit']}] | {macro['target']:{spec}} ± "
+                    f"{macro['tolerance']:{spec}} | {_pm(macro['value'], macro['se'], spec)} | "
+                    f"{'yes' if within else 'no'} |")
+    if pooled is not None:
+        rows.append(f"| pooled line of the {final.n_tests()} tests at the calibrated point | | "
+                    f"φ {_pm(pooled.phi_deg, pooled.phi_se_deg, '.2f')} deg, "
+                    f"c {_pm(pooled.c_pa, pooled.c_se_pa, '.4g')} Pa | |")
+    parameters = ["| parameter | calibrated | 95% interval | verdict |", "|---|---|---|---|"]
+    for report in outcome.identification.parameters:
+        parameters.append(f"| {report.name} | {report.value:.6g} | {report.low:.4g} .. "
+                          f"{report.high:.4g} | {report.note} |")
+    material = config.with_material(**outcome.parameters).material
+    fixed = ", ".join(f"{name} {value:.6g}" for name, value in
+                      config.with_material(**outcome.parameters).to_dict()["material"].items())
+    box, particles, shear = config.box, config.particles, config.shear
+    text = [
+        "# Calibration report",
+        "",
+        f"**{outcome.status.name}** (exit {outcome.exit_code}): {outcome.message}",
+        "",
+        *([outcome.caveat, ""] if outcome.caveat else []),
+        "## Target against achieved",
+        "",
+        *rows,
+        "",
+        "## Parameters",
+        "",
+        *parameters,
+        "",
+        f"Material of the card (`material.py`, `material.json`): {fixed}; density "
+        f"{particles.density:g} kg/m3; walls: "
+        + ", ".join(f"{w} {config.walls.friction(w):g} deg" for w in ("lid", "floor", "side"))
+        + f"; rolling resistance {'on' if material.rolling_eta > 0 else 'off'}.",
+        "",
+        "## Scene",
+        "",
+        f"- box {box.length * 1e3:.4g} x {box.width * 1e3:.4g} x {box.height * 1e3:.4g} mm, "
+        f"{particles.count} spheres, {shear.procedure} procedure",
+        *_psd_lines(particles),
+        f"- normal stresses {', '.join(f'{s / 1e3:g}' for s in shear.normal_stresses)} kPa, "
+        f"{shear.repeats} repeat(s) per line, {strength} strength",
+        "",
+        "## Tests and cost",
+        "",
+        f"- {outcome.n_simulations} shear tests in {len(outcome.iterations)} lines, "
+        f"{outcome.model['n_failed']} without a strength; {final.n_tests()} tests in "
+        f"{len(final.lines)} line(s) at the calibrated point",
+        f"- {hours:.3g} YADE core-hours (wall time of every YADE process in runs/ times "
+        f"yade.threads = {config.yade.threads})",
+        "",
+        "![failure line at the calibrated point and parameter intervals](report.png)",
+        "",
+    ]
+    return "\n".join(text)
+
+
+def write_summary(config: Config, outcome: Outcome, final: FinalLines, hours: float,
+                  parameters: tuple[Parameter, ...], out: Path) -> None:
+    """report.md and report.png into `out`."""
+    text = report_markdown(config, outcome, final, hours)
+    write_atomic(out / "report.md", lambda tmp: tmp.write_text(text))
+    plot_report(final, outcome, config, parameters, out / "report.png")
