@@ -72,8 +72,12 @@ def test_calibration_reaches_a_simulated_target(tmp_path):
     low, high = report["identification"]["parameters"]["cohesion"]["interval"]
     assert 0.0 <= low < high <= 1e6
     assert report["model"]["n_tests"] == report["n_simulations"] - report["model"]["n_failed"]
-    for name in ("convergence.png", "iterations.csv", "final/failure_line.png"):
+    for name in ("convergence.png", "iterations.csv", "final/failure_line.png", "material.py",
+                 "material.json", "report.md", "report.png"):
         assert (out / name).stat().st_size > 100
+    card = json.loads((out / "material.json").read_text())
+    assert card["material"]["normal_cohesion"] == report["parameters"]["cohesion"]
+    assert report["core_hours"] > 0
     assert "CONVERGED" in done.stdout
     assert "nan" not in done.stdout and "95% interval" in done.stdout
     # a target without standard errors: the summary says what its intervals leave out

@@ -115,7 +115,7 @@ def draw_final_lines(ax, final: FinalLines, outcome: Outcome, config: Config) ->
                              sigma)
     ax.plot(sigma * KPA, (np.tan(np.radians(target.phi_deg)) * sigma + target.c_pa) * KPA,
             color="tab:green", linestyle=":",
-            label=f"target: φ = {target.phi_deg:.1f}° ± {target.phi_tol_deg:g}, "
+            label=f"target ± tolerance: φ = {target.phi_deg:.1f}° ± {target.phi_tol_deg:g}, "
             f"c = {target.c_pa:.0f} ± {target.c_tol_pa:.0f} Pa")
     ax.fill_between(sigma * KPA, low * KPA, high * KPA, color="tab:green", alpha=0.12)
     ax.set_xlabel("normal stress σ [kPa]")
