@@ -126,12 +126,12 @@ def _header(card: dict) -> list[str]:
             f"{macro['target']:.4g} +/- {macro['tolerance']:.3g}")
     protocol = card["protocol"]
     lines += [
-        f"The test poured at friction {protocol['preparation_friction_deg']:.4g} deg, "
-        f"consolidated at {protocol['consolidation_friction_deg']:.4g} deg and sheared at the "
-        "calibrated friction;",
-        f"NewtonIntegrator damping {protocol['damping']:.4g}, timestep "
-        f"{protocol['timestep_safety']:.3g} x PWaveTimeStep(); bonds formed once, after "
-        "consolidation.",
+        f"The test poured its sample at friction {protocol['preparation_friction_deg']:.4g} deg, "
+        f"consolidated it at {protocol['consolidation_friction_deg']:.4g} deg",
+        f"and sheared it at {card['material']['friction_deg']:.6g} deg, with NewtonIntegrator "
+        f"damping {protocol['damping']:.4g} and a timestep of",
+        f"{protocol['timestep_safety']:.3g} x PWaveTimeStep(); its bonds formed once, after "
+        "consolidation (bond_contacts).",
     ]
     return [_comment(line) for line in lines]
 
