@@ -8,10 +8,12 @@ import ast
 import json
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
 from tests.test_calibrate import ConfiguredShearDouble, quickstart_data
+from yadecal.calibration import report as calibration_report
 from yadecal.calibration import run as calibration_run
 from yadecal.calibration.calibrator import calibrate
 from yadecal.calibration.problem import point_key
@@ -168,3 +170,14 @@ def test_final_pools_every_line_measured_at_the_calibrated_point(calibrated):
     assert len(report["final_lines"]) == len(replicates)
     assert report["final_failure_line"]["c_pa"] == pytest.approx(pooled.c_pa)
     assert (out / "final" / "failure_line.png").stat().st_size > 10_000
+
+
+def test_the_report_shows_a_psd_when_the_config_has_one():
+    # the [particles] PSD keys, as another part of issue 29 adds them, or the radius without
+    with_psd = SimpleNamespace(radius=1e-3, radius_rel_fuzz=0.2, psd_sizes_m=(1e-3, 2e-3),
+                               psd_passing=(0.25, 1.0), psd_file="sieve.csv", size_scale=2.0)
+    lines = calibration_report.psd_lines(with_psd)
+    assert lines == ["- PSD (size: fraction passing): 1 mm: 0.25, 2 mm: 1",
+                     "- PSD file: `sieve.csv`", "- sizes scaled by 2"]
+    without = SimpleNamespace(radius=1e-3, radius_rel_fuzz=0.2)
+    assert calibration_report.psd_lines(without) == ["- radius 1 mm, uniform ± 20% (no PSD given)"]

@@ -173,7 +173,7 @@ def _pm(value: float, se: float, spec: str) -> str:
     return f"{value:{spec}} ± {Z95 * se:{spec}}"
 
 
-def _psd_lines(particles) -> list[str]:
+def psd_lines(particles) -> list[str]:
     """The size distribution of the scene: the PSD keys when the config has them, else the
     radius and its fuzz."""
     sizes = getattr(particles, "psd_sizes_m", None)
@@ -215,9 +215,10 @@ def report_markdown(config: Config, outcome: Outcome, final: FinalLines, hours: 
     for report in outcome.identification.parameters:
         parameters.append(f"| {report.name} | {report.value:.6g} | {report.low:.4g} .. "
                           f"{report.high:.4g} | {report.note} |")
-    material = config.with_material(**outcome.parameters).material
-    fixed = ", ".join(f"{name} {value:.6g}" for name, value in
-                      config.with_material(**outcome.parameters).to_dict()["material"].items())
+    calibrated = config.with_material(**outcome.parameters)
+    material = calibrated.material
+    fixed = ", ".join(f"{name} {value:.6g}"
+                      for name, value in calibrated.to_dict()["material"].items())
     box, particles, shear = config.box, config.particles, config.shear
     text = [
         "# Calibration report",
@@ -242,7 +243,7 @@ def report_markdown(config: Config, outcome: Outcome, final: FinalLines, hours: 
         "",
         f"- box {box.length * 1e3:.4g} x {box.width * 1e3:.4g} x {box.height * 1e3:.4g} mm, "
         f"{particles.count} spheres, {shear.procedure} procedure",
-        *_psd_lines(particles),
+        *psd_lines(particles),
         f"- normal stresses {', '.join(f'{s / 1e3:g}' for s in shear.normal_stresses)} kPa, "
         f"{shear.repeats} repeat(s) per line, {strength} strength",
         "",
