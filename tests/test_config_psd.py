@@ -7,6 +7,7 @@ import ast
 import copy
 import math
 
+import numpy as np
 import pytest
 
 from tests.conftest import ROOT, tiny_data, write_toml
@@ -153,3 +154,35 @@ def test_a_table_changes_only_the_scripts_literals_not_its_code():
 
     table = parse_config(psd_data(), "x.toml")
     assert literals_masked(table) == literals_masked(parse_config(tiny_data(), "x.toml"))
+
+
+def test_a_calibration_journal_tells_tables_and_scales_apart():
+    """The fingerprint of a journal holds the table and size_scale: a calibration of another
+    table or scale cannot reuse its records."""
+    from yadecal.calibration.journal import _normalised
+    from yadecal.calibration.run import journal_fingerprint
+
+    one = journal_fingerprint(parse_config(psd_data(), "x.toml"), "2023.02a")
+    assert one["particles.psd_sizes_m"] == SIZES and one["particles.size_scale"] == 1.0
+    assert _normalised(one) == one | {"particles.psd_sizes_m": SIZES,
+                                      "particles.psd_passing": PASSING}
+    scaled = parse_config(psd_data(psd_sizes_m=SMALL, size_scale=SCALE), "x.toml")
+    other = journal_fingerprint(scaled, "2023.02a")
+    assert {key for key in one if one[key] != other[key]} == {"particles.psd_sizes_m",
+                                                               "particles.size_scale"}
+
+
+def test_psd_png_of_a_table_and_of_uniform_radii(tmp_path):
+    from yadecal.line.psd_plot import plot_psd
+    from yadecal.psd import CURVE_POINTS, mass_percentiles
+
+    diameters = np.linspace(0.0012, 0.0024, 300)
+    fractions = [i / (CURVE_POINTS - 1) for i in range(CURVE_POINTS)]
+    d10, d50, d90 = mass_percentiles(diameters, [0.1, 0.5, 0.9])
+    realised = {"d10_m": d10, "d50_m": d50, "d90_m": d90, "d_max_m": 0.0024, "count": 300,
+                "curve": {"size_m": mass_percentiles(diameters, fractions),
+                          "passing": fractions}}
+    table = parse_config(psd_data(), "x.toml").particles.sieve_table()
+    for name, shown in (("table.png", table), ("radii.png", None)):
+        plot_psd(realised, shown, 1.0, tmp_path / name)
+        assert (tmp_path / name).read_bytes().startswith(b"\x89PNG")
