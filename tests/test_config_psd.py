@@ -186,3 +186,17 @@ def test_psd_png_of_a_table_and_of_uniform_radii(tmp_path):
     for name, shown in (("table.png", table), ("radii.png", None)):
         plot_psd(realised, shown, 1.0, tmp_path / name)
         assert (tmp_path / name).read_bytes().startswith(b"\x89PNG")
+
+
+def test_tests_csv_has_size_scale_and_the_realised_sizes(tmp_path):
+    from yadecal.line.failure_line import LineRun
+    from yadecal.sim.runner import TestRecord
+
+    result = {"status": "ok", "particles.size_scale": SCALE,
+              "psd": {"d50_m": 0.0018, "d_max_m": 0.0024}}
+    old = {"status": "ok"}  # stored before results had a psd
+    table = LineRun([TestRecord(result, tmp_path, False), TestRecord(old, tmp_path, True)],
+                    {}, {}).table()
+    assert table["particles.size_scale"].iloc[0] == SCALE
+    assert table["psd.d50_m"].iloc[0] == 0.0018 and table["psd.d_max_m"].iloc[0] == 0.0024
+    assert table["psd.d50_m"].isna().iloc[1]
