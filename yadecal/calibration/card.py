@@ -10,6 +10,7 @@ filter's python_literal, never as config text.
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 from yadecal import __version__
@@ -133,7 +134,8 @@ def _header(card: dict) -> list[str]:
         f"{protocol['timestep_safety']:.3g} x PWaveTimeStep(); its bonds formed once, after "
         "consolidation (bond_contacts).",
     ]
-    return [_comment(line) for line in lines]
+    return [_comment(part) for line in lines
+            for part in textwrap.wrap(line, 96, subsequent_indent="      ")]
 
 
 MODULE_BODY = '''
