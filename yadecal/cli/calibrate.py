@@ -38,7 +38,8 @@ from yadecal.sim.store import write_json_atomic
     "the tests the tolerances need and the expected wall time; then one line at each bound "
     "of each parameter (its cost printed first) for the range of phi and c the bounds "
     "reach, exit 6 with 'unreachable: ...' and the parameter to add when the target is "
-    "beyond it; and stop. A calibration into the same --out reuses all these tests.",
+    "beyond it; and stop. A calibration into the same --out reuses the pilot's tests (and "
+    "a bound's line if it ever asks for that point).",
 )
 def calibrate(config: Path, out: Path, jobs, plan: bool):
     """Calibrate the [calibration.parameters] of CONFIG until its failure line hits [target].
