@@ -309,10 +309,11 @@ def test_code_hash_follows_the_code_not_the_docs(tmp_path):
                          ids=lambda p: p.name)
 def test_benchmark_configs_are_valid(path):
     """Every shipped benchmark config loads (load_config raises on any bad key), and one
-    with a [calibration] section makes a calibration problem."""
+    with a [calibration] section makes a calibration problem (a lab file's target read)."""
+    from yadecal.calibration.lab_target import resolve_target
     from yadecal.calibration.run import problem_of
 
-    config = load_config(path)
+    config = resolve_target(load_config(path)).config
     if config.calibration is not None:
         assert problem_of(config).tests_per_line == len(config.shear.normal_stresses) * (
             config.shear.repeats)
