@@ -26,7 +26,7 @@ status=0
 $yadecal calibrate benchmarks/configs/lab_astm_calibration.toml --out "$work/calibration" \
   --jobs 2 || status=$?
 cp "$work/calibration/journal.jsonl" "$results/lab_astm_journal.jsonl"
-for name in calibration.json target.json report.md material.json material.py convergence.png; do
+for name in calibration.json target.json report.md report.png material.json material.py convergence.png; do
   if [ -e "$work/calibration/$name" ]; then cp "$work/calibration/$name" "$results/lab_astm_$name"; fi
 done
 echo "exit $status, wall $(( $(date +%s) - start )) s" | tee "$results/lab_astm_wall.txt"
