@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import ast
+import math
 import subprocess
 import sys
 import tomllib
@@ -79,3 +81,19 @@ def processes_under(directory: Path) -> list[int]:
         if cwd.is_relative_to(directory.resolve()):
             found.append(int(entry.name))
     return found
+
+
+def script_constants(script: str) -> dict:
+    """The upper-case constants of a rendered script up to its walls, evaluated."""
+    statements = []
+    for node in ast.parse(script).body:
+        if isinstance(node, ast.FunctionDef) and node.name == "cell_walls":
+            statements.append(node)
+        elif isinstance(node, ast.Assign) and isinstance(node.targets[0], ast.Name):
+            if node.targets[0].id.isupper() and node.targets[0].id != "T_START":
+                statements.append(node)
+            if node.targets[0].id == "WALL_BOXES":
+                break
+    namespace = {"math": math}
+    exec(compile(ast.Module(body=statements, type_ignores=[]), "shear.py", "exec"), namespace)
+    return namespace

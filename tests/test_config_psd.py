@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.conftest import ROOT, tiny_data, write_toml
+from tests.conftest import ROOT, script_constants, tiny_data, write_toml
 from yadecal.campaign.spec import parse_campaign
 from yadecal.config import ConfigError, astm_warning, load_config, parse_config
 from yadecal.sim.geometry import config_geometry
@@ -30,22 +30,6 @@ def psd_data(**particles) -> dict:
     data["particles"] |= {"count": 600, "psd_sizes_m": SIZES, "psd_passing": PASSING}
     data["particles"] |= particles
     return data
-
-
-def script_constants(script: str) -> dict:
-    """The upper-case constants of a rendered script up to its walls, evaluated."""
-    statements = []
-    for node in ast.parse(script).body:
-        if isinstance(node, ast.FunctionDef) and node.name == "cell_walls":
-            statements.append(node)
-        elif isinstance(node, ast.Assign) and isinstance(node.targets[0], ast.Name):
-            if node.targets[0].id.isupper() and node.targets[0].id != "T_START":
-                statements.append(node)
-            if node.targets[0].id == "WALL_BOXES":
-                break
-    namespace = {"math": math}
-    exec(compile(ast.Module(body=statements, type_ignores=[]), "shear.py", "exec"), namespace)
-    return namespace
 
 
 def test_a_sieve_table_sizes_the_particles_and_size_scale_multiplies_it():

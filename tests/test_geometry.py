@@ -3,13 +3,11 @@ sphere position that touches two walls with the same normal (a duplicate contact
 
 from __future__ import annotations
 
-import ast
 import inspect
-import math
 
 import pytest
 
-from tests.conftest import tiny_config
+from tests.conftest import script_constants, tiny_config
 from yadecal.sim.geometry import (
     CellGeometry,
     WallBox,
@@ -94,16 +92,5 @@ def test_the_script_builds_these_walls():
     """The script holds cell_walls verbatim and computes the same walls from its constants."""
     script = render_shear_script(CONFIG, 20e3, 1)
     assert inspect.getsource(cell_walls) in script
-    module = ast.parse(script)
-    statements = []
-    for node in module.body:
-        if isinstance(node, ast.FunctionDef) and node.name == "cell_walls":
-            statements.append(node)
-        elif isinstance(node, ast.Assign) and isinstance(node.targets[0], ast.Name):
-            if node.targets[0].id.isupper() and node.targets[0].id != "T_START":
-                statements.append(node)
-            if node.targets[0].id == "WALL_BOXES":
-                break
-    namespace = {"math": math}
-    exec(compile(ast.Module(body=statements, type_ignores=[]), "shear.py", "exec"), namespace)
+    namespace = script_constants(script)
     assert namespace["WALL_BOXES"] == GEOMETRY.rows()
