@@ -25,8 +25,8 @@ from yadecal.sim.store import RESULT_FILE, SAMPLES, TESTS, RunStore, write_json_
 
 MODULES = ("benchlib", "calibration_noise", "calibrators", "common_consolidation",
            "comparison_plot", "comparison_report", "comparison_table", "failure_line",
-           "lip_share", "overhead", "peak_estimators", "quasistatic", "scaling", "speedup",
-           "step_cost")
+           "lab_limit", "lab_sheet", "lip_share", "overhead", "peak_estimators", "quasistatic",
+           "scaling", "speedup", "step_cost")
 
 
 @pytest.fixture(scope="module")
@@ -497,3 +497,20 @@ def test_comparison_table_judges_the_goal_on_censored_medians():
                             {"yadecal": 192, "cma": 192}, 12) is None
     assert len(ct.table(met).splitlines()) == 2 + 9
     assert "| 0 (28 deg, 33333 Pa) | yadecal | CONVERGED | 72 |" in ct.table(met)
+
+
+def test_lab_limit_carries_the_target_error_through_the_slopes():
+    """Uncoupled slopes: each width is 2 z se / slope over the range, in the linear scale."""
+    from benchmarks.lab_limit import lab_limited_widths
+    from yadecal.calibration.problem import Parameter
+
+    parameters = (Parameter("friction_deg", 20, 5, 45), Parameter("cohesion", 1e5, 0, 1e6))
+    calibration = {
+        "jacobian_columns": ["friction_deg", "cohesion"], "jacobian_rows": ["phi_deg", "c_pa"],
+        "jacobian": [[0.5, 0.0], [0.0, 0.1]],
+        "parameters": {"friction_deg": 20.0, "cohesion": 1e5},
+        "target": {"phi_se_deg": 1.0, "c_se_pa": 500.0, "phi_c_cov_deg_pa": 0.0},
+    }
+    widths = lab_limited_widths(calibration, parameters)
+    assert widths["friction_deg"] == pytest.approx(2 * 1.96 * 1.0 / 0.5 / 40, rel=1e-6)
+    assert widths["cohesion"] == pytest.approx(2 * 1.96 * 500 / 0.1 / 1e6, rel=1e-6)
