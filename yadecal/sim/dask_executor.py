@@ -10,16 +10,19 @@ Dask is an optional extra (`pip install 'yadecal[dask]'`), imported only when us
 from __future__ import annotations
 
 import asyncio
+import logging
 import os
 import shutil
 import socket
 import threading
 import uuid
 from collections.abc import Iterator
+from concurrent.futures import CancelledError
 from contextlib import contextmanager
 from pathlib import Path
 
 from yadecal.config import ExecutorSection, JobqueueSection
+from yadecal.scheduler_values import walltime_seconds
 from yadecal.sim.engine import kill_all
 from yadecal.sim.executors import Executor, LocalExecutor
 
@@ -31,6 +34,20 @@ class BackendError(RuntimeError):
     """The Dask backend is missing or unreachable; the message says how to fix it."""
 
 
+WORKER_LIFETIME_SHARE = 0.8  # of the walltime: a worker retires before the queue kills it
+WORKER_LIFETIME_STAGGER = 0.05  # of the walltime: the workers of a round do not retire at once
+
+
+def lifetime_args(walltime: str, kind: str) -> list[str]:
+    """dask-worker options that retire a worker before its job reaches the walltime. A worker
+    the queue kills takes its tests with it, and Dask counts each such loss against the test
+    (three and it gives up on it); a retiring worker hands its tests back, and the adaptive
+    cluster starts a job in its place."""
+    seconds = walltime_seconds(walltime, kind)
+    return ["--lifetime", f"{int(seconds * WORKER_LIFETIME_SHARE)}s",
+            "--lifetime-stagger", f"{int(seconds * WORKER_LIFETIME_STAGGER)}s"]
+
+
 def job_kwargs(jobqueue: JobqueueSection) -> dict:
     """Keyword arguments of dask-jobqueue's cluster and job classes."""
     kwargs = {
@@ -40,6 +57,7 @@ def job_kwargs(jobqueue: JobqueueSection) -> dict:
         "processes": jobqueue.workers_per_job,
         "job_script_prologue": list(jobqueue.job_script_prologue),
         "job_extra_directives": list(jobqueue.job_extra_directives),
+        "worker_extra_args": lifetime_args(jobqueue.walltime, jobqueue.kind),
     }
     optional = ("queue", "account", "interface", "local_directory", "log_directory", "python")
     kwargs |= {name: getattr(jobqueue, name) for name in optional if getattr(jobqueue, name)}
@@ -94,8 +112,11 @@ def make_executor(settings: ExecutorSection) -> Iterator[Executor]:
     cluster_class = _cluster_class(jobqueue.kind)
     submissions = _Submissions()
     job_class = submissions.reporting(cluster_class.job_cls)
+    workers = settings.jobs or jobqueue.workers_per_job
     with cluster_class(job_cls=job_class, **job_kwargs(jobqueue)) as cluster:
-        cluster.scale(settings.jobs or jobqueue.workers_per_job)
+        # Adaptive at a fixed size, not scale(): a job lost to scancel, a node failure or its
+        # walltime is replaced, where scale() would leave the cluster a worker short.
+        cluster.adapt(minimum=workers, maximum=workers)
         submissions.wait_for_first(jobqueue.kind)
         with distributed.Client(cluster) as client:
             yield DaskExecutor(client)
@@ -103,6 +124,18 @@ def make_executor(settings: ExecutorSection) -> Iterator[Executor]:
 
 class SubmissionError(BackendError):
     """The batch system refused a worker job: the settings are wrong for this queue."""
+
+
+class WorkerLost(BackendError):
+    """One test took its worker down again and again (Dask gave up on it after
+    `distributed.scheduler.allowed-failures` losses): most often it needs more memory."""
+
+
+class SchedulerLost(BackendError):
+    """The command lost the Dask scheduler mid-run; what finished is in the store."""
+
+
+RESUME_HINT = "finished tests are kept; run the same command again to go on"
 
 
 SUBMISSION_TIMEOUT_S = 120.0  # a submit command that has not answered by then is stuck
@@ -252,7 +285,7 @@ class DaskExecutor:
                 for future in [f for f in pending if f.done()]:
                     pending.discard(future)
                     index = futures[future]
-                    results[index] = record = future.result()
+                    results[index] = record = _result(future, items[index], distributed)
                     with lock:
                         done.add(index)
                         unseen = index not in started and not getattr(record, "reused", False)
@@ -260,10 +293,39 @@ class DaskExecutor:
                         progress.started()
                     progress.finished(record)
                 progress.refresh()
+        except CancelledError:  # every future at once: the scheduler is gone
+            _quiet_reconnects()
+            raise SchedulerLost(f"lost the Dask scheduler mid-run; {RESUME_HINT} once it is "
+                                "back") from None
         except BaseException:
             self.client.cancel(list(pending))
             kill_all()  # YADE processes of in-process workers (LocalCluster(processes=False))
             raise
         finally:
-            self.client.unsubscribe_topic(topic)
+            if self.client.status == "running":
+                self.client.unsubscribe_topic(topic)
         return results
+
+
+def _result(future, item, distributed):
+    """The future's result; a test that keeps killing its workers becomes one line."""
+    try:
+        return future.result()
+    except distributed.KilledWorker:
+        import dask
+
+        losses = dask.config.get("distributed.scheduler.allowed-failures") + 1
+        name = getattr(item, "label", "a test")
+        raise WorkerLost(
+            f"{name}: the worker running it was lost {losses} times, so it is given up; it "
+            "may need more memory (executor.jobqueue.memory) or crash YADE (run it alone "
+            f"with yadecal shear --normal-stress); {RESUME_HINT}"
+        ) from None
+
+
+def _quiet_reconnects() -> None:
+    """The client keeps trying to reach a lost scheduler and logs each failure as a
+    traceback; the command has said it in one line."""
+    for name in ("distributed.client", "distributed.utils", "distributed.comm",
+                 "distributed.core", "distributed.batched"):
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)

@@ -1,0 +1,137 @@
+"""Real YADE through a real Slurm: a single-node Slurm on localhost (tests/local_slurm.py)
+runs the Dask workers as batch jobs, and the tests cancel them, let them reach their
+walltime, and compare what comes out with the same line run on the local pool."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import processes_under, tiny_data, write_toml, yadecal
+from tests.local_slurm import LocalSlurm, missing
+
+pytestmark = [pytest.mark.slurm, pytest.mark.yade]
+pytest.importorskip("dask_jobqueue")
+
+WAIT_S = 600.0
+
+
+@pytest.fixture(scope="module")
+def slurm(tmp_path_factory):
+    reason = missing()
+    if reason:
+        pytest.skip(reason)
+    cluster = LocalSlurm(tmp_path_factory.mktemp("slurm")).start()
+    saved = os.environ.get("SLURM_CONF")
+    os.environ["SLURM_CONF"] = str(cluster.conf)
+    yield cluster
+    cluster.stop()
+    if saved is None:
+        os.environ.pop("SLURM_CONF")
+    else:
+        os.environ["SLURM_CONF"] = saved
+
+
+def slurm_config(path: Path, walltime: str = "00:10:00", **shear) -> Path:
+    data = tiny_data()
+    data["shear"].update(shear)
+    data["executor"] = {"kind": "dask", "jobs": 2, "jobqueue": {
+        "kind": "slurm", "cores": 1, "memory": "1GB", "walltime": walltime,
+        "log_directory": str(path.parent / "slurm-logs")}}
+    return write_toml(path, data)
+
+
+def local_config(path: Path, **shear) -> Path:
+    data = tiny_data()
+    data["shear"].update(shear)
+    return write_toml(path, data)
+
+
+def job_ids(slurm: LocalSlurm) -> set[str]:
+    return {job for job, _ in slurm.jobs()}
+
+
+def start(*args) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "yadecal", *map(str, args)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def job_running_yade(out: Path) -> str | None:
+    """The Slurm job of a YADE process running in a run directory under `out`."""
+    for pid in processes_under(out):
+        try:
+            environment = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        for entry in environment:
+            if entry.startswith(b"SLURM_JOB_ID="):
+                return entry.split(b"=", 1)[1].decode()
+    return None
+
+
+def wait_for(condition, what: str, timeout: float = WAIT_S):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        found = condition()
+        if found:
+            return found
+        time.sleep(0.5)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def finish(process: subprocess.Popen) -> tuple[int, str, str]:
+    stdout, stderr = process.communicate(timeout=WAIT_S)
+    return process.returncode, stdout, stderr
+
+
+def line_values(out: Path) -> dict:
+    """What a failure line measured, without where and how long it ran."""
+    line = json.loads((out / "failure_line.json").read_text())
+    return {strength: {key: value for key, value in fit.items() if "wall" not in key}
+            for strength, fit in line.items() if isinstance(fit, dict)}
+
+
+def stored_tests(out: Path) -> list[Path]:
+    return sorted(out.glob("runs/tests/*/result.json"))
+
+
+def test_a_cancelled_worker_job_is_replaced_and_the_line_is_the_local_one(slurm, tmp_path):
+    before = job_ids(slurm)
+    out = tmp_path / "slurm"
+    process = start("shear", slurm_config(tmp_path / "slurm.toml"), "--out", out)
+    victim = wait_for(lambda: job_running_yade(out), "a worker job to run YADE")
+    slurm.run("scancel", victim)
+    code, stdout, stderr = finish(process)
+    assert code == 0, stderr
+    local = yadecal("shear", local_config(tmp_path / "local.toml"), "--out", tmp_path / "local",
+                    "--jobs", "2")
+    assert local.returncode == 0, local.stderr
+    assert line_values(out) == line_values(tmp_path / "local")
+    assert len(stored_tests(out)) == 3  # the cancelled test ran again, into the same entry
+    states = dict(slurm.jobs())
+    used = job_ids(slurm) - before
+    assert states[victim] == "CANCELLED"
+    assert len(used) >= 3, f"the cancelled job was not replaced: {sorted(used)}"
+
+
+def test_worker_jobs_past_their_walltime_are_replaced_and_the_command_finishes(slurm,
+                                                                               tmp_path):
+    """A one-minute walltime: workers retire at 48 s and new jobs take over; 9 tests of about
+    25 s each on 2 workers need more than one job each."""
+    before = job_ids(slurm)
+    out = tmp_path / "out"
+    done = yadecal("shear", slurm_config(tmp_path / "short.toml", walltime="00:01:00",
+                                         repeats=3), "--out", out)
+    assert done.returncode == 0, done.stderr
+    # A test finished on a retiring worker, but not yet handed back, runs again and finds
+    # itself in the store: reused, not stored twice.
+    assert re.search(r"^9 tests: \d run, \d reused, 0 failed$", done.stdout, re.M), done.stdout
+    assert len(stored_tests(out)) == 9
+    assert len(job_ids(slurm) - before) > 2, "no worker job was replaced"
