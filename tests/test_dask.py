@@ -5,6 +5,11 @@ from __future__ import annotations
 
 import importlib
 import io
+import json
+import os
+import re
+import subprocess
+import sys
 import time
 import types
 from types import SimpleNamespace
@@ -21,6 +26,7 @@ from yadecal.line import failure_line
 from yadecal.sim.dask_executor import (
     BackendError,
     DaskExecutor,
+    WorkerLost,
     check_backend,
     job_script,
     make_executor,
@@ -175,3 +181,76 @@ def test_local_cluster_gives_the_same_points_as_the_local_pool(tmp_path):
     assert "3/3 finished (0 reused), 0 running, 0 failed" in remote.stderr
     assert (tmp_path / "dask" / "points.csv").read_text() == (
         tmp_path / "local" / "points.csv").read_text()
+
+
+def _scheduler(tmp_path, name: str):
+    """A Dask scheduler and one single-thread worker as separate processes, as on a cluster."""
+    scheduler_file = tmp_path / f"{name}.json"
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
+                                  "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                                  "--scheduler-file", str(scheduler_file)],
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
+                               "--scheduler-file", str(scheduler_file), "--nthreads", "1",
+                               "--no-dashboard"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while not scheduler_file.exists() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    address = json.loads(scheduler_file.read_text())["address"]
+    with distributed.Client(address) as client:
+        client.wait_for_workers(1, timeout=60)
+    return scheduler, worker, address
+
+
+@pytest.mark.yade
+def test_a_lost_scheduler_stops_the_command_in_one_line_and_it_resumes(tmp_path):
+    scheduler, worker, address = _scheduler(tmp_path, "first")
+    data = tiny_data() | {"executor": {"kind": "dask", "address": address}}
+    config = write_toml(tmp_path / "dask.toml", data)
+    out = tmp_path / "out"
+    command = subprocess.Popen([sys.executable, "-m", "yadecal", "shear", str(config), "--out",
+                                str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+    try:
+        deadline = time.monotonic() + 300
+        while not list(out.glob("runs/tests/*/result.json")) and time.monotonic() < deadline:
+            time.sleep(0.5)
+        scheduler.kill()
+        stdout, stderr = command.communicate(timeout=120)
+    finally:
+        for process in (command, scheduler, worker):
+            process.kill()
+            process.wait()
+    assert command.returncode == 1, stdout + stderr
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    assert "Traceback" not in stderr, stderr
+    assert lines[-1].startswith("Error: ") and "lost the Dask scheduler mid-run" in lines[-1]
+    assert "run the same command again" in lines[-1]
+    scheduler, worker, address = _scheduler(tmp_path, "second")
+    try:
+        data["executor"]["address"] = address  # the scheduler came back elsewhere
+        resumed = yadecal("shear", write_toml(config, data), "--out", out)
+    finally:
+        for process in (scheduler, worker):
+            process.kill()
+            process.wait()
+    assert resumed.returncode == 0, resumed.stderr
+    reused = re.search(r"^3 tests: (\d) run, (\d) reused, 0 failed$", resumed.stdout, re.M)
+    assert reused and int(reused[2]) >= 1, resumed.stdout
+
+
+def _kills_its_worker(item, on_start):
+    os._exit(1)
+
+
+def test_a_test_that_keeps_killing_its_worker_is_given_up_in_one_line():
+    """Test double for a YADE test that takes its worker process down (out of memory)."""
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            item = SimpleNamespace(label="sigma=1e+04 Pa seed=1")
+            with pytest.raises(WorkerLost, match=r"^sigma=1e\+04 Pa seed=1: the worker running "
+                                                 r"it was lost \d+ times, so it is given up"):
+                DaskExecutor(client).map(_kills_its_worker, [item],
+                                         Progress(1, stream=io.StringIO()))

@@ -135,3 +135,46 @@ def test_worker_jobs_past_their_walltime_are_replaced_and_the_command_finishes(s
     assert re.search(r"^9 tests: \d run, \d reused, 0 failed$", done.stdout, re.M), done.stdout
     assert len(stored_tests(out)) == 9
     assert len(job_ids(slurm) - before) > 2, "no worker job was replaced"
+
+
+def calibration_config(path: Path, executor: dict | None) -> Path:
+    """Friction from 25 deg towards phi 30 deg on the tiny scene, stopped by a budget of two
+    lines: the pilot and the step after it, so the outcome is fixed and cheap."""
+    data = tiny_data()
+    data["target"] = {"phi_deg": 30.0, "c_pa": 0.0, "phi_tol_deg": 0.5, "c_tol_pa": 100.0}
+    data["calibration"] = {"max_simulations": 6, "parameters": {
+        "friction_deg": {"start": 25.0, "min": 10.0, "max": 40.0}}}
+    if executor:
+        data["executor"] = executor
+    return write_toml(path, data)
+
+
+def outcome(out: Path) -> dict:
+    report = json.loads((out / "calibration.json").read_text())
+    return {key: report[key] for key in ("status", "parameters", "n_simulations", "phi_deg",
+                                         "c_pa", "jacobian")} | {
+        "points": [iteration["parameters"] for iteration in report["iterations"]]}
+
+
+def test_a_calibration_killed_on_slurm_resumes_to_the_uninterrupted_outcome(slurm, tmp_path):
+    local = yadecal("calibrate", calibration_config(tmp_path / "local.toml", None),
+                    "--out", tmp_path / "local", "--jobs", "2")
+    assert local.returncode == 4, local.stdout + local.stderr  # the budget, as planned
+    executor = {"kind": "dask", "jobs": 2, "jobqueue": {
+        "kind": "slurm", "cores": 1, "memory": "1GB", "walltime": "00:10:00",
+        "log_directory": str(tmp_path / "slurm-logs")}}
+    config = calibration_config(tmp_path / "slurm.toml", executor)
+    out = tmp_path / "slurm"
+    process = start("calibrate", config, "--out", out)
+    journal = out / "journal.jsonl"
+    # Killed while the second line runs: the pilot's line is journaled, the step's is not.
+    wait_for(lambda: journal.exists() and len(journal.read_text().splitlines()) >= 2
+             and job_running_yade(out), "the second line to start")
+    process.kill()
+    process.communicate()
+    # Its workers lose their scheduler and end; their jobs leave the node to the next command.
+    wait_for(lambda: not any(state in ("RUNNING", "PENDING") for _, state in slurm.jobs()),
+             "the killed command's worker jobs to end", timeout=180)
+    resumed = yadecal("calibrate", config, "--out", out)
+    assert resumed.returncode == 4, resumed.stdout + resumed.stderr
+    assert outcome(out) == outcome(tmp_path / "local")
