@@ -672,10 +672,35 @@ def _check_executor(executor: ExecutorSection, key: str) -> None:
                                       "many tests run at once; remove jobs")
     _check_text_values(executor, key)
     jobqueue = executor.jobqueue
+    if jobqueue is not None:
+        _check_job_texts(jobqueue, f"{key}.jobqueue")
     if jobqueue is not None and jobqueue.processes and jobqueue.cores % jobqueue.processes:
         raise _Invalid(f"{key}.jobqueue.processes", f"expected a divisor of cores "
                        f"({jobqueue.cores}), got {jobqueue.processes}: each worker gets "
                        "cores / processes threads")
+
+
+_ONE_WORD = ("queue", "account", "interface")  # names the batch system takes as one word
+_PATHS = ("local_directory", "log_directory", "python")
+
+
+def _check_job_texts(jobqueue: JobqueueSection, key: str) -> None:
+    """Text that goes into the batch script: a line break in a directive or prologue line
+    would start a line of its own in the script, and an empty name means a missing one."""
+    for name in _ONE_WORD + _PATHS:
+        value = getattr(jobqueue, name)
+        if value is not None and not value.strip():
+            raise _Invalid(f"{key}.{name}", "expected a non-empty value; remove the key to "
+                                            "take its default")
+        if name in _ONE_WORD and value is not None and len(value.split()) != 1:
+            raise _Invalid(f"{key}.{name}", f"expected one word, got {_found(value)}")
+    for name in ("job_script_prologue", "job_extra_directives"):
+        for index, line in enumerate(getattr(jobqueue, name)):
+            if any(ord(char) < 32 and char != "\t" for char in line):
+                raise _Invalid(f"{key}.{name}[{index}]",
+                               f"expected one line of the batch script, got {_found(line)} "
+                               "(a line break or control character); give each line as "
+                               "its own string")
 
 
 def _check_text_values(executor: ExecutorSection, key: str) -> None:

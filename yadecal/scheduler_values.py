@@ -18,6 +18,7 @@ _UNITS = {"": 1, "k": 10**3, "K": 10**3, "M": 10**6, "G": 10**9, "T": 10**12, "P
 MIN_JOB_MEMORY = 10**6  # the batch systems count memory in MB: less rounds to nothing
 MAX_JOB_MEMORY = 10**15  # a petabyte per job is a typo, not a node
 _WALLTIME = re.compile(r"(?:(?P<days>\d+)-)?(?P<fields>\d+(?::\d+){0,2})")
+MIN_WALLTIME_S = 60  # a worker retires at 80% of it; a shorter job is mostly start-up
 MAX_WALLTIME_S = 366 * 86400
 
 
@@ -67,6 +68,6 @@ def walltime_seconds(text: str, kind: str) -> int:
     else:  # MM or MM:SS
         hours, minutes, seconds = 0, parts[0], (parts + [0])[1]
     total = hours * 3600 + minutes * 60 + seconds
-    if not 0 < total <= MAX_WALLTIME_S:
-        raise ValueError("a walltime above zero and at most a year")
+    if not MIN_WALLTIME_S <= total <= MAX_WALLTIME_S:
+        raise ValueError("a walltime of at least a minute (above zero) and at most a year")
     return total
