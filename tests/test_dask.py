@@ -254,3 +254,26 @@ def test_a_test_that_keeps_killing_its_worker_is_given_up_in_one_line():
                                                  r"it was lost \d+ times, so it is given up"):
                 DaskExecutor(client).map(_kills_its_worker, [item],
                                          Progress(1, stream=io.StringIO()))
+
+
+def test_job_scripts_check_their_node_with_the_input_quoted(tmp_path):
+    """The node check runs after the user's prologue, with paths from the input quoted; the
+    workers retire before the walltime."""
+    from yadecal.sim.dask_executor import NodeCheck
+
+    strange = tmp_path / "out $(touch pwned)"
+    loaded = parse_campaign(jobqueue_campaign({
+        "kind": "slurm", "walltime": "01:00:00", "cores": 1, "memory": "1GB",
+        "job_script_prologue": ["module load yade"],
+    }), "c.campaign.toml", ROOT / "campaigns")
+    script = job_script(loaded.executor.jobqueue, check=NodeCheck("yade", strange))
+    lines = script.splitlines()
+    module = lines.index("module load yade")
+    assert lines[module + 1].startswith("command -v yade ")
+    assert lines[module + 2].startswith(f"test -d '{strange}' -a -w '{strange}' ")
+    assert f"{strange}/worker-logs/" in script  # the default log directory, inside --out
+    assert "--lifetime 2880s --lifetime-stagger 180s" in script  # 80% and 5% of an hour
+    done = subprocess.run(["bash", "-c", lines[module + 2]], capture_output=True, text=True,
+                          cwd=tmp_path)
+    assert done.returncode == 3 and "yadecal-node-check: on " in done.stderr
+    assert not (tmp_path / "pwned").exists()

@@ -178,3 +178,20 @@ def test_a_calibration_killed_on_slurm_resumes_to_the_uninterrupted_outcome(slur
     resumed = yadecal("calibrate", config, "--out", out)
     assert resumed.returncode == 4, resumed.stdout + resumed.stderr
     assert outcome(out) == outcome(tmp_path / "local")
+
+
+def test_a_node_without_yade_stops_the_command_in_one_line(slurm, tmp_path):
+    data = tiny_data()
+    data["executor"] = {"kind": "dask", "jobs": 1, "jobqueue": {
+        "kind": "slurm", "cores": 1, "memory": "1GB", "walltime": "00:10:00",
+        "job_script_prologue": ["export PATH=/nonexistent"]}}
+    out = tmp_path / "out"
+    done = yadecal("shear", write_toml(tmp_path / "no-yade.toml", data), "--out", out,
+                   timeout=WAIT_S)
+    assert done.returncode == 2, done.stdout + done.stderr
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert "Traceback" not in done.stderr, done.stderr
+    assert lines[-1].startswith("Error: ") and "no-yade.toml" in lines[-1], lines[-1]
+    assert "a worker job stopped: on " in lines[-1] and "YADE (yade) is not on PATH" in lines[-1]
+    assert list((out / "worker-logs").iterdir())  # the job's own log is kept for the user
+    assert not list(out.glob("runs/tests/*"))

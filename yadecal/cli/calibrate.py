@@ -69,7 +69,7 @@ def calibrate(config: Path, out: Path, jobs, plan: bool):
     settings = executor_settings(loaded.executor, jobs, str(config))
     check_engine(loaded)
     check_executor(settings, str(config))
-    with output_directory(out), run_on(settings, str(config)) as executor:
+    with output_directory(out), run_on(settings, str(config), loaded, out) as executor:
         warning = astm_warning(loaded)
         if warning:
             click.echo(warning, err=True)

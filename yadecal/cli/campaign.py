@@ -21,7 +21,7 @@ from yadecal.cli.common import (
     run_on,
 )
 from yadecal.config import ConfigError
-from yadecal.sim.dask_executor import BackendError, check_backend, job_script
+from yadecal.sim.dask_executor import BackendError, NodeCheck, check_backend, job_script
 from yadecal.sim.engine import find_engine
 from yadecal.sim.progress import Progress
 from yadecal.sim.store import RunStore
@@ -54,7 +54,7 @@ def campaign(file: Path, out: Path, jobs, dry_run: bool):
     settings = executor_settings(loaded.executor, jobs, str(file))
     check_engine(loaded.base)
     engine = find_engine(loaded.base.yade.executable)
-    batch_script = _batch_script(loaded, settings) if dry_run else None
+    batch_script = _batch_script(loaded, settings, out) if dry_run else None
     if not dry_run:
         check_executor(settings, str(file))
     with output_directory(out):
@@ -70,7 +70,7 @@ def campaign(file: Path, out: Path, jobs, dry_run: bool):
         name = file.name.removesuffix(".toml").removesuffix(".campaign")
         progress = Progress(count.n_tests, f"campaign {name}")
         try:
-            with run_on(settings, str(file)) as executor:
+            with run_on(settings, str(file), loaded.base, out) as executor:
                 run = run_campaign(loaded, planned, store, executor, progress)
         finally:
             progress.close()
@@ -91,7 +91,7 @@ def campaign(file: Path, out: Path, jobs, dry_run: bool):
         raise click.ClickException("no failure line could be fitted at any point")
 
 
-def _batch_script(loaded: Campaign, settings) -> str | None:
+def _batch_script(loaded: Campaign, settings, out: Path) -> str | None:
     """The batch job script a dry run writes, built before anything is written: building it
     is dask-jobqueue's own check of the [executor.jobqueue] values."""
     if settings.jobqueue is None:
@@ -101,7 +101,8 @@ def _batch_script(loaded: Campaign, settings) -> str | None:
     except BackendError as err:  # a dry run is for review, often away from the cluster
         click.echo(f"warning: {loaded.source}: {err}", err=True)
     try:
-        return job_script(settings.jobqueue)
+        check = NodeCheck(loaded.base.yade.executable, out.absolute())
+        return job_script(settings.jobqueue, check=check)
     except BackendError as err:
         raise InputError(f"{loaded.source}: {err}") from None
     except (TypeError, ValueError) as err:

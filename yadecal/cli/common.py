@@ -16,7 +16,13 @@ import click
 
 from yadecal.calibration.lab_target import ResolvedTarget, resolve_target
 from yadecal.config import MAX_JOBS, MAX_SEED, Config, ConfigError, ExecutorSection, load_config
-from yadecal.sim.dask_executor import BackendError, SubmissionError, check_backend, make_executor
+from yadecal.sim.dask_executor import (
+    BackendError,
+    NodeCheck,
+    SubmissionError,
+    check_backend,
+    make_executor,
+)
 from yadecal.sim.engine import EngineError, find_engine
 from yadecal.sim.executors import Executor
 from yadecal.sim.store import file_lock
@@ -146,12 +152,14 @@ def check_executor(settings: ExecutorSection, source: str) -> None:
 
 
 @contextmanager
-def run_on(settings: ExecutorSection, source: str) -> Iterator[Executor]:
+def run_on(settings: ExecutorSection, source: str, config: Config, out: Path
+           ) -> Iterator[Executor]:
     """The executor of the settings (local pool or Dask), closed on exit. A batch system
     that refuses the first worker job is a mistake in the input (exit 2); a backend that is
     unreachable is one line naming the file (exit 1)."""
     try:
-        with make_executor(settings) as executor:
+        with make_executor(settings, NodeCheck(config.yade.executable, out.absolute())
+                           ) as executor:
             yield executor
     except SubmissionError as err:
         raise InputError(f"{source}: {err}") from None

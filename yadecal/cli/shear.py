@@ -66,7 +66,7 @@ def shear(config: Path, normal_stress, seed, out: Path, jobs, own_samples: bool)
     settings = executor_settings(loaded.executor, jobs, str(config))
     check_engine(loaded)
     check_executor(settings, str(config))
-    with output_directory(out), run_on(settings, str(config)) as executor:
+    with output_directory(out), run_on(settings, str(config), loaded, out) as executor:
         store = RunStore(out / "runs")
         if normal_stress is not None:
             seed = loaded.shear.seed if seed is None else seed

@@ -12,13 +12,16 @@ from __future__ import annotations
 import asyncio
 import logging
 import os
+import shlex
 import shutil
 import socket
+import tempfile
 import threading
 import uuid
 from collections.abc import Iterator
 from concurrent.futures import CancelledError
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 from yadecal.config import ExecutorSection, JobqueueSection
@@ -48,19 +51,57 @@ def lifetime_args(walltime: str, kind: str) -> list[str]:
             "--lifetime-stagger", f"{int(seconds * WORKER_LIFETIME_STAGGER)}s"]
 
 
-def job_kwargs(jobqueue: JobqueueSection) -> dict:
+NODE_CHECK = "yadecal-node-check:"  # the line a job that cannot run tests leaves in its log
+NODE_CHECK_EXIT = 3
+
+
+@dataclass(frozen=True)
+class NodeCheck:
+    """What a worker job checks on its node before its worker starts: YADE is reachable
+    after the job's prologue, and the output directory (run store) is shared and writable.
+    A job that fails it leaves one line in its log, which the command reports."""
+
+    executable: str  # yade.executable
+    shared: Path  # the output directory
+
+    @property
+    def log_directory(self) -> Path:
+        """Where the jobs write their logs when the config does not say: shared, so the
+        command can read them."""
+        return self.shared / "worker-logs"
+
+    def script_lines(self) -> list[str]:
+        def fail(reason: str) -> str:  # the reason quoted: it holds paths from the input
+            return (f'{{ echo {NODE_CHECK} "on ${{HOSTNAME:-its node}}:" {shlex.quote(reason)} '
+                    f">&2; exit {NODE_CHECK_EXIT}; }}")
+
+        executable, shared = shlex.quote(self.executable), shlex.quote(str(self.shared))
+        return [
+            f"command -v {executable} >/dev/null 2>&1 || " + fail(
+                f"YADE ({self.executable}) is not on PATH after job_script_prologue; load it "
+                "there (for example module load yade) or set yade.executable"),
+            f"test -d {shared} -a -w {shared} || " + fail(
+                f"the output directory {self.shared} is not a writable directory there; put "
+                "--out on a file system the nodes share"),
+        ]
+
+
+def job_kwargs(jobqueue: JobqueueSection, check: NodeCheck | None = None) -> dict:
     """Keyword arguments of dask-jobqueue's cluster and job classes."""
     kwargs = {
         "cores": jobqueue.cores,
         "memory": jobqueue.memory,
         "walltime": jobqueue.walltime,
         "processes": jobqueue.workers_per_job,
-        "job_script_prologue": list(jobqueue.job_script_prologue),
+        "job_script_prologue": list(jobqueue.job_script_prologue)
+        + (check.script_lines() if check else []),
         "job_extra_directives": list(jobqueue.job_extra_directives),
         "worker_extra_args": lifetime_args(jobqueue.walltime, jobqueue.kind),
     }
     optional = ("queue", "account", "interface", "local_directory", "log_directory", "python")
     kwargs |= {name: getattr(jobqueue, name) for name in optional if getattr(jobqueue, name)}
+    if check is not None and not jobqueue.log_directory:
+        kwargs["log_directory"] = str(check.log_directory)
     return kwargs
 
 
@@ -73,11 +114,20 @@ def _cluster_class(kind: str):
     return {"slurm": SLURMCluster, "pbs": PBSCluster}[kind]
 
 
-def job_script(jobqueue: JobqueueSection, scheduler: str = PLACEHOLDER_SCHEDULER) -> str:
+def job_script(jobqueue: JobqueueSection, scheduler: str = PLACEHOLDER_SCHEDULER,
+               check: NodeCheck | None = None) -> str:
     """The batch script every job would run: `cluster.job_script()` without starting the
     cluster's scheduler, so it can be reviewed (or tested) on a machine with no queue."""
     job_class = _cluster_class(jobqueue.kind).job_cls
-    return job_class(scheduler, name="dask-worker", **job_kwargs(jobqueue)).job_script()
+    kwargs = job_kwargs(jobqueue, check)
+    default_logs = kwargs.get("log_directory") if not jobqueue.log_directory else None
+    if default_logs is None:
+        return job_class(scheduler, name="dask-worker", **kwargs).job_script()
+    # dask-jobqueue creates the log directory; a script for review must create nothing.
+    with tempfile.TemporaryDirectory() as stand_in:
+        kwargs["log_directory"] = stand_in
+        script = job_class(scheduler, name="dask-worker", **kwargs).job_script()
+    return script.replace(stand_in, default_logs)
 
 
 def _distributed():
@@ -90,9 +140,10 @@ def _distributed():
 
 
 @contextmanager
-def make_executor(settings: ExecutorSection) -> Iterator[Executor]:
+def make_executor(settings: ExecutorSection, check: NodeCheck | None = None
+                  ) -> Iterator[Executor]:
     """The executor of a config's (or campaign's) [executor], with its client and cluster
-    closed on exit."""
+    closed on exit; a job queue's jobs run `check` first."""
     if settings.kind == "local":
         yield LocalExecutor(settings.jobs)
         return
@@ -113,17 +164,48 @@ def make_executor(settings: ExecutorSection) -> Iterator[Executor]:
     submissions = _Submissions()
     job_class = submissions.reporting(cluster_class.job_cls)
     workers = settings.jobs or jobqueue.workers_per_job
-    with cluster_class(job_cls=job_class, **job_kwargs(jobqueue)) as cluster:
+    kwargs = job_kwargs(jobqueue, check)
+    logs = Path(kwargs["log_directory"]) if "log_directory" in kwargs else None
+    created = logs is not None and not logs.exists()
+    with ExitStack() as stack:
+        stack.callback(_remove_empty, logs if created else None)  # after the cluster's close
+        cluster = stack.enter_context(cluster_class(job_cls=job_class, **kwargs))
         # Adaptive at a fixed size, not scale(): a job lost to scancel, a node failure or its
         # walltime is replaced, where scale() would leave the cluster a worker short.
         cluster.adapt(minimum=workers, maximum=workers)
         submissions.wait_for_first(jobqueue.kind)
         with distributed.Client(cluster) as client:
-            yield DaskExecutor(client)
+            yield DaskExecutor(client, lambda: failed_node_check(logs))
+
+
+def _remove_empty(directory: Path | None) -> None:
+    """The default log directory, when no job wrote into it: a refused command leaves
+    nothing behind."""
+    if directory is not None and directory.is_dir() and not any(directory.iterdir()):
+        directory.rmdir()
 
 
 class SubmissionError(BackendError):
     """The batch system refused a worker job: the settings are wrong for this queue."""
+
+
+class NodeCheckFailed(SubmissionError):
+    """A worker job found its node unable to run tests (no YADE, no shared store)."""
+
+
+def failed_node_check(logs: Path | None) -> str | None:
+    """The first node-check failure a job left in the log directory, if any."""
+    if logs is None or not logs.is_dir():
+        return None
+    for path in sorted(logs.iterdir()):
+        try:
+            text = path.read_text(errors="replace")
+        except OSError:
+            continue
+        for line in text.splitlines():
+            if line.startswith(NODE_CHECK):
+                return f"a worker job stopped: {line.removeprefix(NODE_CHECK).strip()}"
+    return None
 
 
 class WorkerLost(BackendError):
@@ -244,8 +326,9 @@ class DaskExecutor:
     them; a job-queue cluster ends with the command, and its batch jobs with it.
     """
 
-    def __init__(self, client):
+    def __init__(self, client, fault=lambda: None):
         self.client = client
+        self.fault = fault  # what stops the workers from ever starting, or None
 
     @property
     def jobs(self) -> int:
@@ -293,6 +376,9 @@ class DaskExecutor:
                         progress.started()
                     progress.finished(record)
                 progress.refresh()
+                fault = None if started or done else self.fault()  # read logs until one runs
+                if fault:
+                    raise NodeCheckFailed(fault)
         except CancelledError:  # every future at once: the scheduler is gone
             _quiet_reconnects()
             raise SchedulerLost(f"lost the Dask scheduler mid-run; {RESUME_HINT} once it is "
