@@ -259,14 +259,14 @@ def test_a_test_that_keeps_killing_its_worker_is_given_up_in_one_line():
 def test_job_scripts_check_their_node_with_the_input_quoted(tmp_path):
     """The node check runs after the user's prologue, with paths from the input quoted; the
     workers retire before the walltime."""
-    from yadecal.sim.dask_executor import NodeCheck
+    from yadecal.sim.dask_executor import JobSetup
 
     strange = tmp_path / "out $(touch pwned)"
     loaded = parse_campaign(jobqueue_campaign({
         "kind": "slurm", "walltime": "01:00:00", "cores": 1, "memory": "1GB",
         "job_script_prologue": ["module load yade"],
     }), "c.campaign.toml", ROOT / "campaigns")
-    script = job_script(loaded.executor.jobqueue, check=NodeCheck("yade", strange))
+    script = job_script(loaded.executor.jobqueue, setup=JobSetup("yade", strange))
     lines = script.splitlines()
     module = lines.index("module load yade")
     assert lines[module + 1].startswith("command -v yade ")

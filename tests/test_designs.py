@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -296,3 +297,24 @@ def test_status_tells_finished_failed_running_interrupted_and_pending(tmp_path):
 def test_status_of_a_directory_without_a_store_fails_with_status_2(tmp_path):
     shown = CliRunner().invoke(main, ["status", str(tmp_path)])
     assert shown.exit_code == 2 and "no run store" in shown.output
+
+
+def test_status_counts_the_worker_jobs_a_stand_in_squeue_lists(tmp_path, monkeypatch):
+    """A stand-in squeue (a test double of Slurm's, named as such) lists the jobs by name;
+    the real one is in tests/test_slurm.py."""
+    (tmp_path / "runs" / "tests").mkdir(parents=True)
+    write_json_atomic(tmp_path / "worker-jobs.json", {"kind": "slurm", "job_name": "yadecal-x"})
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    squeue = bin_dir / "squeue"
+    squeue.write_text('#!/bin/sh\n[ "$2" = "-n" ] && [ "$3" = "yadecal-x" ] || exit 1\n'
+                      'printf "41 RUNNING\\n42 PENDING\\n43 PENDING\\n"\n')
+    squeue.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{bin_dir}:{os.environ['PATH']}")
+    shown = CliRunner().invoke(main, ["status", str(tmp_path)])
+    assert shown.exit_code == 0, shown.output
+    assert "worker jobs (slurm, named yadecal-x): 1 running, 2 queued (41, 42, 43)" in shown.output
+    monkeypatch.setenv("PATH", str(tmp_path / "nothing"))
+    away = CliRunner().invoke(main, ["status", str(tmp_path)])
+    assert "squeue is not on PATH here; run yadecal status on the cluster's login node" in (
+        away.output)

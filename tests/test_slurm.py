@@ -107,6 +107,10 @@ def test_a_cancelled_worker_job_is_replaced_and_the_line_is_the_local_one(slurm,
     out = tmp_path / "slurm"
     process = start("shear", slurm_config(tmp_path / "slurm.toml"), "--out", out)
     victim = wait_for(lambda: job_running_yade(out), "a worker job to run YADE")
+    status = yadecal("status", out)
+    assert status.returncode == 0, status.stderr
+    assert re.search(r"^worker jobs \(slurm, named yadecal-\w+\): 2 running, 0 queued \(",
+                     status.stdout, re.M), status.stdout
     slurm.run("scancel", victim)
     code, stdout, stderr = finish(process)
     assert code == 0, stderr

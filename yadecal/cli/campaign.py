@@ -21,7 +21,7 @@ from yadecal.cli.common import (
     run_on,
 )
 from yadecal.config import ConfigError
-from yadecal.sim.dask_executor import BackendError, NodeCheck, check_backend, job_script
+from yadecal.sim.dask_executor import BackendError, JobSetup, check_backend, job_script
 from yadecal.sim.engine import find_engine
 from yadecal.sim.progress import Progress
 from yadecal.sim.store import RunStore
@@ -101,8 +101,8 @@ def _batch_script(loaded: Campaign, settings, out: Path) -> str | None:
     except BackendError as err:  # a dry run is for review, often away from the cluster
         click.echo(f"warning: {loaded.source}: {err}", err=True)
     try:
-        check = NodeCheck(loaded.base.yade.executable, out.absolute())
-        return job_script(settings.jobqueue, check=check)
+        setup = JobSetup(loaded.base.yade.executable, out.absolute())
+        return job_script(settings.jobqueue, setup=setup)
     except BackendError as err:
         raise InputError(f"{loaded.source}: {err}") from None
     except (TypeError, ValueError) as err:

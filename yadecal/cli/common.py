@@ -18,7 +18,7 @@ from yadecal.calibration.lab_target import ResolvedTarget, resolve_target
 from yadecal.config import MAX_JOBS, MAX_SEED, Config, ConfigError, ExecutorSection, load_config
 from yadecal.sim.dask_executor import (
     BackendError,
-    NodeCheck,
+    JobSetup,
     SubmissionError,
     check_backend,
     make_executor,
@@ -158,7 +158,7 @@ def run_on(settings: ExecutorSection, source: str, config: Config, out: Path
     that refuses the first worker job is a mistake in the input (exit 2); a backend that is
     unreachable is one line naming the file (exit 1)."""
     try:
-        with make_executor(settings, NodeCheck(config.yade.executable, out.absolute())
+        with make_executor(settings, JobSetup(config.yade.executable, out.absolute())
                            ) as executor:
             yield executor
     except SubmissionError as err:

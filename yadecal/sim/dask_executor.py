@@ -10,6 +10,7 @@ Dask is an optional extra (`pip install 'yadecal[dask]'`), imported only when us
 from __future__ import annotations
 
 import asyncio
+import hashlib
 import logging
 import os
 import shlex
@@ -28,6 +29,7 @@ from yadecal.config import ExecutorSection, JobqueueSection
 from yadecal.scheduler_values import walltime_seconds
 from yadecal.sim.engine import kill_all
 from yadecal.sim.executors import Executor, LocalExecutor
+from yadecal.sim.store import write_json_atomic
 
 PLACEHOLDER_SCHEDULER = "tcp://<scheduler-address>:8786"
 INSTALL_HINT = "install the Dask extra: python3 -m pip install 'yadecal[dask]'"
@@ -55,20 +57,30 @@ NODE_CHECK = "yadecal-node-check:"  # the line a job that cannot run tests leave
 NODE_CHECK_EXIT = 3
 
 
+JOBS_FILE = "worker-jobs.json"  # in --out: how `yadecal status` finds the command's jobs
+
+
 @dataclass(frozen=True)
-class NodeCheck:
-    """What a worker job checks on its node before its worker starts: YADE is reachable
-    after the job's prologue, and the output directory (run store) is shared and writable.
-    A job that fails it leaves one line in its log, which the command reports."""
+class JobSetup:
+    """What yadecal adds to every worker job of one command: a job name tied to its output
+    directory (so `yadecal status` can list its jobs), a log directory inside it, and a
+    check of the node before the worker starts: YADE is reachable after the job's prologue
+    and the output directory (run store) is shared and writable. A job that fails the check
+    leaves one line in its log, which the command reports."""
 
     executable: str  # yade.executable
-    shared: Path  # the output directory
+    shared: Path  # the output directory, absolute
 
     @property
     def log_directory(self) -> Path:
         """Where the jobs write their logs when the config does not say: shared, so the
         command can read them."""
         return self.shared / "worker-logs"
+
+    @property
+    def job_name(self) -> str:
+        digest = hashlib.sha256(str(self.shared).encode()).hexdigest()[:10]
+        return f"yadecal-{digest}"
 
     def script_lines(self) -> list[str]:
         def fail(reason: str) -> str:  # the reason quoted: it holds paths from the input
@@ -86,7 +98,7 @@ class NodeCheck:
         ]
 
 
-def job_kwargs(jobqueue: JobqueueSection, check: NodeCheck | None = None) -> dict:
+def job_kwargs(jobqueue: JobqueueSection, setup: JobSetup | None = None) -> dict:
     """Keyword arguments of dask-jobqueue's cluster and job classes."""
     kwargs = {
         "cores": jobqueue.cores,
@@ -94,14 +106,16 @@ def job_kwargs(jobqueue: JobqueueSection, check: NodeCheck | None = None) -> dic
         "walltime": jobqueue.walltime,
         "processes": jobqueue.workers_per_job,
         "job_script_prologue": list(jobqueue.job_script_prologue)
-        + (check.script_lines() if check else []),
+        + (setup.script_lines() if setup else []),
         "job_extra_directives": list(jobqueue.job_extra_directives),
         "worker_extra_args": lifetime_args(jobqueue.walltime, jobqueue.kind),
     }
     optional = ("queue", "account", "interface", "local_directory", "log_directory", "python")
     kwargs |= {name: getattr(jobqueue, name) for name in optional if getattr(jobqueue, name)}
-    if check is not None and not jobqueue.log_directory:
-        kwargs["log_directory"] = str(check.log_directory)
+    if setup is not None:
+        kwargs["job_name"] = setup.job_name
+        if not jobqueue.log_directory:
+            kwargs["log_directory"] = str(setup.log_directory)
     return kwargs
 
 
@@ -115,11 +129,11 @@ def _cluster_class(kind: str):
 
 
 def job_script(jobqueue: JobqueueSection, scheduler: str = PLACEHOLDER_SCHEDULER,
-               check: NodeCheck | None = None) -> str:
+               setup: JobSetup | None = None) -> str:
     """The batch script every job would run: `cluster.job_script()` without starting the
     cluster's scheduler, so it can be reviewed (or tested) on a machine with no queue."""
     job_class = _cluster_class(jobqueue.kind).job_cls
-    kwargs = job_kwargs(jobqueue, check)
+    kwargs = job_kwargs(jobqueue, setup)
     default_logs = kwargs.get("log_directory") if not jobqueue.log_directory else None
     if default_logs is None:
         return job_class(scheduler, name="dask-worker", **kwargs).job_script()
@@ -140,10 +154,10 @@ def _distributed():
 
 
 @contextmanager
-def make_executor(settings: ExecutorSection, check: NodeCheck | None = None
+def make_executor(settings: ExecutorSection, setup: JobSetup | None = None
                   ) -> Iterator[Executor]:
     """The executor of a config's (or campaign's) [executor], with its client and cluster
-    closed on exit; a job queue's jobs run `check` first."""
+    closed on exit; a job queue's jobs carry `setup`."""
     if settings.kind == "local":
         yield LocalExecutor(settings.jobs)
         return
@@ -164,7 +178,7 @@ def make_executor(settings: ExecutorSection, check: NodeCheck | None = None
     submissions = _Submissions()
     job_class = submissions.reporting(cluster_class.job_cls)
     workers = settings.jobs or jobqueue.workers_per_job
-    kwargs = job_kwargs(jobqueue, check)
+    kwargs = job_kwargs(jobqueue, setup)
     logs = Path(kwargs["log_directory"]) if "log_directory" in kwargs else None
     created = logs is not None and not logs.exists()
     with ExitStack() as stack:
@@ -174,6 +188,9 @@ def make_executor(settings: ExecutorSection, check: NodeCheck | None = None
         # walltime is replaced, where scale() would leave the cluster a worker short.
         cluster.adapt(minimum=workers, maximum=workers)
         submissions.wait_for_first(jobqueue.kind)
+        if setup is not None:
+            write_json_atomic(setup.shared / JOBS_FILE, {"kind": jobqueue.kind,
+                                                        "job_name": setup.job_name})
         with distributed.Client(cluster) as client:
             yield DaskExecutor(client, lambda: failed_node_check(logs))
 
