@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import math
+import os
 import subprocess
 import sys
 import tomllib
@@ -68,6 +69,18 @@ def _toml_value(value) -> str:
     if isinstance(value, list | tuple):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     return repr(value)
+
+
+def stand_in_command(directory: Path, name: str, script: str, monkeypatch) -> Path:
+    """A shell script named `name` in directory/bin, first on PATH: a test double of a
+    batch system's command."""
+    bin_dir = directory / "bin"
+    bin_dir.mkdir(exist_ok=True)
+    command = bin_dir / name
+    command.write_text("#!/bin/sh\n" + script)
+    command.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
+    return command
 
 
 def processes_under(directory: Path) -> list[int]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +9,7 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
-from tests.conftest import ROOT, tiny_data
+from tests.conftest import ROOT, stand_in_command, tiny_data
 from yadecal.campaign.designs import Grid, LatinHypercube, OneAtATime, parse_design
 from yadecal.campaign.plan import plan, unique_tests
 from yadecal.campaign.plots import plot_maps, plot_parameters
@@ -304,13 +303,8 @@ def test_status_counts_the_worker_jobs_a_stand_in_squeue_lists(tmp_path, monkeyp
     the real one is in tests/test_slurm.py."""
     (tmp_path / "runs" / "tests").mkdir(parents=True)
     write_json_atomic(tmp_path / "worker-jobs.json", {"kind": "slurm", "job_name": "yadecal-x"})
-    bin_dir = tmp_path / "bin"
-    bin_dir.mkdir()
-    squeue = bin_dir / "squeue"
-    squeue.write_text('#!/bin/sh\n[ "$2" = "-n" ] && [ "$3" = "yadecal-x" ] || exit 1\n'
-                      'printf "41 RUNNING\\n42 PENDING\\n43 PENDING\\n"\n')
-    squeue.chmod(0o755)
-    monkeypatch.setenv("PATH", f"{bin_dir}:{os.environ['PATH']}")
+    stand_in_command(tmp_path, "squeue", '[ "$2" = "-n" ] && [ "$3" = "yadecal-x" ] || exit 1\n'
+                     'printf "41 RUNNING\\n42 PENDING\\n43 PENDING\\n"\n', monkeypatch)
     shown = CliRunner().invoke(main, ["status", str(tmp_path)])
     assert shown.exit_code == 0, shown.output
     assert "worker jobs (slurm, named yadecal-x): 1 running, 2 queued (41, 42, 43)" in shown.output

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import TINY, tiny_data, write_toml
+from tests.conftest import TINY, stand_in_command, tiny_data, write_toml
 from tests.test_cli_errors import assert_input_error, invoke, one_line
 
 pytest.importorskip("dask_jobqueue")
@@ -123,14 +123,8 @@ JOBQUEUE = {"kind": "slurm", "cores": 1, "memory": "1GB", "walltime": "00:10:00"
 @pytest.fixture
 def refusing_sbatch(tmp_path, monkeypatch):
     """A stand-in for Slurm's sbatch that refuses every job, first on PATH."""
-    bin_dir = tmp_path / "bin"
-    bin_dir.mkdir()
-    sbatch = bin_dir / "sbatch"
-    sbatch.write_text("#!/bin/sh\necho 'sbatch: error: invalid partition specified: nosuch' "
-                      ">&2\nexit 1\n")
-    sbatch.chmod(0o755)
-    monkeypatch.setenv("PATH", f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
-    return sbatch
+    return stand_in_command(tmp_path, "sbatch", "echo 'sbatch: error: invalid partition "
+                            "specified: nosuch' >&2\nexit 1\n", monkeypatch)
 
 
 @pytest.mark.parametrize("command", [["shear"], ["calibrate"], ["calibrate", "--plan"]])
