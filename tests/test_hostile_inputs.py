@@ -117,7 +117,7 @@ def _calibration_config(tmp_path: Path, **executor) -> Path:
     return write_toml(tmp_path / "calibrate.toml", data)
 
 
-JOBQUEUE = {"kind": "slurm", "cores": 1, "memory": "1GB", "walltime": "00:10:00"}
+JOBQUEUE = {"kind": "slurm", "cores": 1, "memory": "1GB", "walltime": "01:00:00"}
 
 
 @pytest.fixture

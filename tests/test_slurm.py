@@ -39,9 +39,11 @@ def slurm(tmp_path_factory):
         os.environ["SLURM_CONF"] = saved
 
 
-def slurm_config(path: Path, walltime: str = "00:10:00", **shear) -> Path:
+def slurm_config(path: Path, walltime: str = "00:10:00", timeout_s: float = 300.0,
+                 **shear) -> Path:
     data = tiny_data()
     data["shear"].update(shear)
+    data["yade"] = {"timeout_s": timeout_s}  # a test must fit in a worker's life
     data["executor"] = {"kind": "dask", "jobs": 2, "jobqueue": {
         "kind": "slurm", "cores": 1, "memory": "1GB", "walltime": walltime,
         "log_directory": str(path.parent / "slurm-logs")}}
@@ -127,12 +129,12 @@ def test_a_cancelled_worker_job_is_replaced_and_the_line_is_the_local_one(slurm,
 
 def test_worker_jobs_past_their_walltime_are_replaced_and_the_command_finishes(slurm,
                                                                                tmp_path):
-    """A one-minute walltime: workers retire at 48 s and new jobs take over; 9 tests of about
-    25 s each on 2 workers need more than one job each."""
+    """A two-minute walltime: workers retire at 96 s (+/- 6 s) and new jobs take over; 9
+    tests of about 25 s each on 2 workers need more than one job each."""
     before = job_ids(slurm)
     out = tmp_path / "out"
-    done = yadecal("shear", slurm_config(tmp_path / "short.toml", walltime="00:01:00",
-                                         repeats=3), "--out", out)
+    done = yadecal("shear", slurm_config(tmp_path / "short.toml", walltime="00:02:00",
+                                         timeout_s=90.0, repeats=3), "--out", out)
     assert done.returncode == 0, done.stderr
     # A test finished on a retiring worker, but not yet handed back, runs again and finds
     # itself in the store: reused, not stored twice.
@@ -165,7 +167,7 @@ def test_a_calibration_killed_on_slurm_resumes_to_the_uninterrupted_outcome(slur
                     "--out", tmp_path / "local", "--jobs", "2")
     assert local.returncode == 4, local.stdout + local.stderr  # the budget, as planned
     executor = {"kind": "dask", "jobs": 2, "jobqueue": {
-        "kind": "slurm", "cores": 1, "memory": "1GB", "walltime": "00:10:00",
+        "kind": "slurm", "cores": 1, "memory": "1GB", "walltime": "01:00:00",
         "log_directory": str(tmp_path / "slurm-logs")}}
     config = calibration_config(tmp_path / "slurm.toml", executor)
     out = tmp_path / "slurm"
@@ -187,7 +189,7 @@ def test_a_calibration_killed_on_slurm_resumes_to_the_uninterrupted_outcome(slur
 def test_a_node_without_yade_stops_the_command_in_one_line(slurm, tmp_path):
     data = tiny_data()
     data["executor"] = {"kind": "dask", "jobs": 1, "jobqueue": {
-        "kind": "slurm", "cores": 1, "memory": "1GB", "walltime": "00:10:00",
+        "kind": "slurm", "cores": 1, "memory": "1GB", "walltime": "01:00:00",
         "job_script_prologue": ["export PATH=/nonexistent"]}}
     out = tmp_path / "out"
     done = yadecal("shear", write_toml(tmp_path / "no-yade.toml", data), "--out", out,

@@ -11,7 +11,12 @@ import os
 from dataclasses import dataclass, fields, is_dataclass, replace
 
 from yadecal.psd import SieveTable, TableError, read_sieve_csv
-from yadecal.scheduler_values import memory_bytes, parse_address, walltime_seconds
+from yadecal.scheduler_values import (
+    WORKER_LIFETIME_SHARE,
+    memory_bytes,
+    parse_address,
+    walltime_seconds,
+)
 
 # The sections below call the schema's checks by config-private names.
 from yadecal.schema import Choice as _Choice
@@ -722,6 +727,20 @@ def _check_text_values(executor: ExecutorSection, key: str) -> None:
             raise _Invalid(f"{key}.{name}", f"expected {err}, got {_found(value)}") from None
 
 
+def check_timeout_fits_workers(config: Config, executor: ExecutorSection) -> None:
+    """A test allowed to run longer than a worker lives would be handed from worker to
+    worker for ever: each retires (before its walltime) with the test unfinished."""
+    jobqueue = executor.jobqueue
+    if jobqueue is None:
+        return
+    lifetime = walltime_seconds(jobqueue.walltime, jobqueue.kind) * WORKER_LIFETIME_SHARE
+    if config.yade.timeout_s > lifetime:
+        raise _Invalid("yade.timeout_s", f"expected at most {lifetime:g} s, the "
+                       f"{WORKER_LIFETIME_SHARE:.0%} of executor.jobqueue.walltime "
+                       f"({jobqueue.walltime}) a worker lives, got {config.yade.timeout_s:g}; "
+                       "lower it or ask for a longer walltime")
+
+
 def parse_executor(table: object, source: str, key: str = "executor") -> ExecutorSection:
     """An [executor] table outside a config (a campaign's), with a config's rules."""
     with reading(source):
@@ -926,6 +945,7 @@ def parse_config(data: dict, source: str) -> Config:
         _check_calibration(config)
         _check_tests(config)
         _check_executor(config.executor, "executor")
+        check_timeout_fits_workers(config, config.executor)
         _check_consolidation_friction(config)
         _check_procedure(config)
         _check_travel(config)

@@ -18,6 +18,8 @@ _UNITS = {"": 1, "k": 10**3, "K": 10**3, "M": 10**6, "G": 10**9, "T": 10**12, "P
 MIN_JOB_MEMORY = 10**6  # the batch systems count memory in MB: less rounds to nothing
 MAX_JOB_MEMORY = 10**15  # a petabyte per job is a typo, not a node
 _WALLTIME = re.compile(r"(?:(?P<days>\d+)-)?(?P<fields>\d+(?::\d+){0,2})")
+WORKER_LIFETIME_SHARE = 0.8  # of the walltime: a worker retires before the queue kills it
+WORKER_LIFETIME_STAGGER = 0.05  # of the walltime: the workers of a round do not retire at once
 MIN_WALLTIME_S = 60  # a worker retires at 80% of it; a shorter job is mostly start-up
 MAX_WALLTIME_S = 366 * 86400
 

@@ -17,6 +17,7 @@ from yadecal.campaign.designs import Design, LatinHypercube, Point, parse_design
 from yadecal.config import (
     Config,
     ExecutorSection,
+    check_timeout_fits_workers,
     load_config,
     parse_config,
     parse_executor,
@@ -80,6 +81,9 @@ def parse_campaign(data: dict, source: str, directory: Path) -> Campaign:
                                             f"normal stresses or repeats")
     # Without its own [executor], the base's, which parse_config checked by the same rules.
     executor = parse_executor(data["executor"], source) if "executor" in data else base.executor
+    with reading(source):
+        for config in configs:
+            check_timeout_fits_workers(config, executor)
     return Campaign(source, base, chosen, points, configs, executor)
 
 

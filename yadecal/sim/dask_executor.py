@@ -26,7 +26,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from yadecal.config import ExecutorSection, JobqueueSection
-from yadecal.scheduler_values import walltime_seconds
+from yadecal.scheduler_values import (
+    WORKER_LIFETIME_SHARE,
+    WORKER_LIFETIME_STAGGER,
+    walltime_seconds,
+)
 from yadecal.sim.engine import kill_all
 from yadecal.sim.executors import Executor, LocalExecutor
 from yadecal.sim.store import write_json_atomic
@@ -37,10 +41,6 @@ INSTALL_HINT = "install the Dask extra: python3 -m pip install 'yadecal[dask]'"
 
 class BackendError(RuntimeError):
     """The Dask backend is missing or unreachable; the message says how to fix it."""
-
-
-WORKER_LIFETIME_SHARE = 0.8  # of the walltime: a worker retires before the queue kills it
-WORKER_LIFETIME_STAGGER = 0.05  # of the walltime: the workers of a round do not retire at once
 
 
 def lifetime_args(walltime: str, kind: str) -> list[str]:
