@@ -1,12 +1,17 @@
-"""Convergence plot of a calibration, to judge its path before trusting the result."""
+"""Plots of the calibration package: the convergence of a calibration, to judge its path
+before trusting the result, and the sensitivity study's heat map, to see at a glance which
+parameter moves which value."""
 
 from __future__ import annotations
 
 import os
 
+import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
 from yadecal.calibration.calibrator import Target
+from yadecal.calibration.sensitivity import SIGNIFICANT, Sensitivity
 from yadecal.sim.store import write_atomic
 
 MARKERS = {"start": "s", "perturbation": "^", "replicate": "v", "step": "o", "rejected step": "x"}
@@ -67,4 +72,32 @@ def plot_convergence(iterations: list[dict], target: Target, path: str | os.Path
     ax_u.set_xlabel("evaluation")
     if iterations:
         ax_u.legend(fontsize="small")
+    write_atomic(path, lambda tmp: figure.savefig(tmp, dpi=120, format="png"))
+
+
+def plot_sensitivity(study: Sensitivity, path: str | os.PathLike[str]) -> None:
+    """Each effect in its standard errors (colour, clipped at 5), its value written in the
+    cell, and a frame around the significant ones."""
+    z = np.array([[study.effects[p][v].estimate / study.effects[p][v].se
+                   if study.effects[p][v].se > 0 else 0.0 for v in study.values]
+                  for p in study.parameters])
+    z = np.nan_to_num(z)
+    figure = Figure(figsize=(2.2 * len(study.values) + 2.5, 1.0 * len(study.parameters) + 2),
+                    layout="constrained")
+    ax = figure.subplots()
+    image = ax.imshow(np.clip(z, -5, 5), cmap="coolwarm", vmin=-5, vmax=5, aspect="auto")
+    figure.colorbar(image, ax=ax, label="effect / standard error")
+    for i, p in enumerate(study.parameters):
+        for j, (v, unit) in enumerate(zip(study.values, study.units, strict=True)):
+            effect = study.effects[p][v]
+            spec = ".2f" if unit == "deg" else ".3g"
+            ax.text(j, i, f"{effect.estimate:+{spec}} {unit}\n+/- {effect.se:{spec}}",
+                    ha="center", va="center", fontsize="small")
+            if effect.significant:
+                ax.add_patch(Rectangle((j - 0.48, i - 0.48), 0.96, 0.96, fill=False,
+                                       linewidth=2.5, edgecolor="black"))
+    ax.set_xticks(range(len(study.values)), study.values)
+    ax.set_yticks(range(len(study.parameters)), study.parameters)
+    ax.set_title(f"effect of each parameter over its range (framed: beyond {SIGNIFICANT:g} "
+                 "standard errors)", fontsize="medium")
     write_atomic(path, lambda tmp: figure.savefig(tmp, dpi=120, format="png"))

@@ -13,6 +13,7 @@ import pandas as pd
 
 from yadecal import __version__
 from yadecal.calibration.calibrator import (
+    Measurement,
     Outcome,
     Parameter,
     Problem,
@@ -24,10 +25,11 @@ from yadecal.calibration.calibrator import (
 from yadecal.calibration.card import write_card
 from yadecal.calibration.journal import Journal
 from yadecal.calibration.plan import PILOT_LINES, Plan, duration, make_plan
-from yadecal.calibration.plots import plot_convergence
+from yadecal.calibration.plots import plot_convergence, plot_sensitivity
 from yadecal.calibration.problem import LocusTarget, point_key
 from yadecal.calibration.reach import BoundLine, Reach, bound_points, estimate_reach
 from yadecal.calibration.report import FinalLines, core_hours, plot_final_lines, write_summary
+from yadecal.calibration.sensitivity import Sensitivity, study
 from yadecal.config import Config
 from yadecal.line.failure_line import LineRun, design, fit_records, write_outputs
 from yadecal.sim.engine import find_engine
@@ -228,30 +230,52 @@ def run_pilot(config: Config, out: Path, executor: Executor, jobs: int, log) -> 
     return make_plan(problem, pilot, jobs)
 
 
-def run_reach(config: Config, out: Path, executor: Executor, plan: Plan, log, announce
-              ) -> Reach:
-    """After the pilot: one line at each bound of each parameter, journaled like the pilot's
-    (a second --plan replays them), and the range they give. `announce` gets the cost first."""
+def bound_lines_cost(config: Config, plan: Plan) -> str:
+    """What the lines at the bounds cost, for the line announcing them."""
+    bounds = bound_points(problem_of(config))
+    tests = len(bounds) * problem_of(config).tests_per_line
+    cost = (f", about {duration(tests * plan.seconds_per_test / plan.jobs)} at {plan.jobs} "
+            "parallel jobs" if math.isfinite(plan.seconds_per_test) else "")
+    return f"{len(bounds)} lines ({tests} shear tests) at the bounds of the parameters{cost}"
+
+
+def _bound_lines(config: Config, out: Path, executor: Executor, log
+                 ) -> tuple[Problem, list[Measurement], list[BoundLine]]:
+    """The pilot's lines at the start and one line at each bound of each parameter,
+    journaled (so `--plan` and `sensitivity` replay each other's)."""
     version = find_engine(config.yade.executable).version
     journal = Journal(out / "journal.jsonl", journal_fingerprint(config, version))
     evaluator = YadeEvaluator(config, RunStore(out / "runs"), executor)
     problem = problem_of(config)
     bounds = bound_points(problem)
-    tests = len(bounds) * problem.tests_per_line
-    cost = (f", about {duration(tests * plan.seconds_per_test / plan.jobs)} at {plan.jobs} "
-            "parallel jobs" if math.isfinite(plan.seconds_per_test) else "")
-    announce(f"reach: {len(bounds)} lines ({tests} shear tests) at the bounds of the "
-             f"parameters{cost}")
     start = {p.name: float(p.start) for p in problem.parameters}
     pilot = measure_lines(evaluator, journal, [start] * PILOT_LINES, list(range(PILOT_LINES)),
                           log)
     measured = measure_lines(evaluator, journal, [point for _, _, point in bounds],
                              [0] * len(bounds), log)
-    reach = estimate_reach(problem, pilot, [
-        BoundLine(parameter, side, measurement)
-        for (parameter, side, _), measurement in zip(bounds, measured, strict=True)])
+    return problem, pilot, [BoundLine(parameter, side, measurement) for (parameter, side, _),
+                            measurement in zip(bounds, measured, strict=True)]
+
+
+def run_reach(config: Config, out: Path, executor: Executor, plan: Plan, log, announce
+              ) -> Reach:
+    """After the pilot: one line at each bound of each parameter and the range they give.
+    `announce` gets the cost first."""
+    announce(f"reach: {bound_lines_cost(config, plan)}")
+    problem, pilot, bounds = _bound_lines(config, out, executor, log)
+    reach = estimate_reach(problem, pilot, bounds)
     write_json_atomic(out / "reach.json", json_safe(reach.to_dict()))
     return reach
+
+
+def run_sensitivity(config: Config, out: Path, executor: Executor, log) -> Sensitivity:
+    """The sensitivity study on the plan's lines: sensitivity.json and sensitivity.png."""
+    problem, pilot, bounds = _bound_lines(config, out, executor, log)
+    result = study(problem, pilot, [(line.parameter.name, line.side, line.measurement)
+                                    for line in bounds])
+    write_json_atomic(out / "sensitivity.json", json_safe(result.to_dict()))
+    plot_sensitivity(result, out / "sensitivity.png")
+    return result
 
 
 def write_report(config: Config, outcome: Outcome, evaluator: YadeEvaluator, out: Path) -> None:

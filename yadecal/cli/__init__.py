@@ -9,6 +9,7 @@ from yadecal.cli.calibrate import calibrate
 from yadecal.cli.campaign import campaign
 from yadecal.cli.common import InputError
 from yadecal.cli.render import render
+from yadecal.cli.sensitivity import sensitivity
 from yadecal.cli.shear import shear
 from yadecal.cli.status import status
 from yadecal.config import printable
@@ -63,3 +64,4 @@ main.add_command(render)
 main.add_command(shear)
 main.add_command(campaign)
 main.add_command(status)
+main.add_command(sensitivity)

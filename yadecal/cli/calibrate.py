@@ -14,14 +14,11 @@ from yadecal.calibration.plan import PlanError
 from yadecal.calibration.run import problem_of, run_calibration, run_pilot, run_reach
 from yadecal.cli.common import (
     InputError,
-    check_engine,
-    check_executor,
     config_argument,
-    executor_settings,
     jobs_option,
     out_option,
     output_directory,
-    read_target,
+    prepare_calibration,
     run_on,
 )
 from yadecal.config import astm_warning
@@ -59,16 +56,8 @@ def calibrate(config: Path, out: Path, jobs, plan: bool):
     4 budget (calibration.max_simulations) spent, 5 blocked by a bound, 6 (--plan) the
     target is out of reach of the parameter bounds; 1 error, 2 bad input.
     """
-    resolved = read_target(config)
+    resolved, settings = prepare_calibration(config, jobs)
     loaded = resolved.config
-    if loaded.calibration is None:
-        raise InputError(
-            f"{config}: calibration: missing section; add [calibration] with "
-            "[calibration.parameters.NAME] start/min/max"
-        )
-    settings = executor_settings(loaded.executor, jobs, str(config))
-    check_engine(loaded)
-    check_executor(settings, str(config))
     with output_directory(out), run_on(settings, str(config), loaded, out) as executor:
         warning = astm_warning(loaded)
         if warning:

@@ -118,6 +118,27 @@ def read_target(path: Path) -> ResolvedTarget:
         raise InputError(str(err)) from None
 
 
+def read_calibration(path: Path) -> ResolvedTarget:
+    """read_target of a config that must have a [calibration] section."""
+    resolved = read_target(path)
+    if resolved.config.calibration is None:
+        raise InputError(
+            f"{path}: calibration: missing section; add [calibration] with "
+            "[calibration.parameters.NAME] start/min/max"
+        )
+    return resolved
+
+
+def prepare_calibration(path: Path, jobs: int | None) -> tuple[ResolvedTarget, ExecutorSection]:
+    """The config of `calibrate` or `sensitivity` and its executor, checked before anything
+    is written: the target resolved, YADE found, the backend usable here."""
+    resolved = read_calibration(path)
+    settings = executor_settings(resolved.config.executor, jobs, str(path))
+    check_engine(resolved.config)
+    check_executor(settings, str(path))
+    return resolved, settings
+
+
 def check_normal_stress(config: Config, normal_stress: float | None) -> None:
     """--normal-stress of a Jenike config: its tests shear to failure below the pre-shear."""
     shear = config.shear

@@ -1,0 +1,68 @@
+"""The sensitivity study's arithmetic and recommendation, on a closed-form test double of a
+failure line with noise (real YADE: tests/test_sensitivity_yade.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from yadecal.calibration.evidence import Measurement
+from yadecal.calibration.problem import Parameter, Problem, Target
+from yadecal.calibration.sensitivity import study
+
+STRESSES = (10e3, 20e3, 30e3, 40e3)
+PARAMETERS = (
+    Parameter("friction_deg", 25.0, 10.0, 40.0),
+    Parameter("normal_cohesion", 1e5, 0.0, 2e5),
+    Parameter("shear_cohesion", 1e5, 0.0, 2e5),
+    Parameter("young", 5e7, 2e7, 8e7),  # moves nothing in this double
+)
+PROBLEM = Problem(PARAMETERS, Target(30.0, 5000.0, 1.0, 500.0))
+
+
+def double_line(point: dict, seed: int, noise_pa: float = 150.0) -> Measurement:
+    """Test double: phi = 0.6 friction + 12 deg, c = 0.02 (normal + shear cohesion), young
+    without effect, Gaussian noise per test."""
+    rng = np.random.default_rng(seed)
+    slope = math.tan(math.radians(0.6 * point["friction_deg"] + 12.0))
+    c = 0.02 * (point["normal_cohesion"] + point["shear_cohesion"])
+    tests = tuple({"normal_stress_pa": s, "status": "ok",
+                   "peak_shear_stress_pa": slope * s + c + rng.normal(0.0, noise_pa)}
+                  for s in STRESSES for _ in range(2))
+    return Measurement(math.nan, math.nan, math.nan, math.nan, len(tests), tests)
+
+
+def run_study(noise_pa: float = 150.0):
+    start = {p.name: p.start for p in PARAMETERS}
+    pilot = [double_line(start, seed, noise_pa) for seed in (1, 2)]
+    bounds = [(p.name, side, double_line(start | {p.name: getattr(p, side)}, 10 + k, noise_pa))
+              for k, (p, side) in enumerate((p, side) for p in PARAMETERS
+                                            for side in ("min", "max"))]
+    return study(PROBLEM, pilot, bounds)
+
+
+def test_effects_are_the_change_over_each_range_with_pooled_errors():
+    result = run_study()
+    friction = result.effects["friction_deg"]
+    assert friction["phi_deg"].estimate == pytest.approx(0.6 * 30, abs=4 * friction["phi_deg"].se)
+    assert friction["phi_deg"].significant and friction["phi_deg"].per_tolerance > 10
+    cohesion = result.effects["normal_cohesion"]["c_pa"]
+    assert cohesion.estimate == pytest.approx(0.02 * 2e5, abs=4 * cohesion.se)
+    assert cohesion.per_tolerance == pytest.approx(cohesion.estimate / 500.0)
+    assert result.noise_per_test_pa["peak"] == pytest.approx(150.0, rel=0.3)
+    assert result.values == ("phi_deg", "c_pa")  # no residual stresses in these tests
+    assert result.tests == 2 * 8 + 8 * 8 and result.lines == 10
+
+
+def test_the_recommendation_drops_a_parameter_without_effect_and_names_a_trade_off():
+    advice = run_study().recommendation()
+    assert advice["fix"] == ["young"]
+    assert advice["move"] == ["friction_deg", "normal_cohesion", "shear_cohesion"]
+    assert [pair["parameters"] for pair in advice["trade_offs"]] == [
+        ["normal_cohesion", "shear_cohesion"]]
+    text = "\n".join(run_study().describe())
+    assert "leave fixed (moves nothing measurable): young" in text
+    assert "trade-off: normal_cohesion and shear_cohesion move phi_deg and c_pa alike" in text
+

@@ -1,0 +1,185 @@
+"""The sensitivity study: which micro-parameter moves which measured value, before any step.
+
+One line at each bound of each parameter (the others at their start; the same lines as the
+plan's reach, so either command reuses the other's), beside the pilot's lines at the start.
+A parameter's effect on a value is the change from its lower to its upper bound: per unit
+of its range. Each line is on new seeds (common seeds do not pair here, measured earlier),
+so an effect's standard error comes from the noise of the tests, pooled over every line:
+one noise per test for the whole study, with as many degrees of freedom as tests allow.
+
+The recommendation follows from the effects alone: move a parameter with an effect beyond
+SIGNIFICANT standard errors on some value; leave fixed one with none; and name pairs whose
+effects point the same way over every value (they trade off: the targets cannot tell them
+apart).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+
+from yadecal.calibration.evidence import Measurement
+from yadecal.calibration.problem import Problem
+from yadecal.line.fitting import FitError, LineFit, fit_failure_line
+
+SIGNIFICANT = 2.0  # standard errors: an effect beyond this is measured
+TRADE_OFF_COSINE = 0.95  # effects this parallel (in standard errors) cannot be told apart
+VALUES = {"peak": ("phi_deg", "c_pa"), "residual": ("residual_phi_deg", "residual_c_pa")}
+
+
+@dataclass(frozen=True)
+class Effect:
+    estimate: float  # value at the upper bound minus value at the lower bound
+    se: float
+    per_tolerance: float | None  # estimate / the target's tolerance, where there is one
+
+    @property
+    def significant(self) -> bool:
+        return math.isfinite(self.se) and abs(self.estimate) > SIGNIFICANT * self.se
+
+    def to_dict(self) -> dict:
+        return {"estimate": self.estimate, "se": self.se, "per_tolerance": self.per_tolerance,
+                "significant": self.significant}
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    parameters: tuple[str, ...]
+    values: tuple[str, ...]
+    units: tuple[str, ...]
+    effects: dict[str, dict[str, Effect]]
+    noise_per_test_pa: dict[str, float]  # by strength, pooled over every line
+    lines: int
+    tests: int
+
+    def recommendation(self) -> dict:
+        move = [p for p in self.parameters
+                if any(effect.significant for effect in self.effects[p].values())]
+        fixed = [p for p in self.parameters if p not in move]
+        trade_offs = []
+        for first, second in combinations(move, 2):
+            a, b = self._z(first), self._z(second)
+            norm = float(np.linalg.norm(a) * np.linalg.norm(b))
+            if norm > 0 and abs(float(a @ b)) / norm >= TRADE_OFF_COSINE:
+                trade_offs.append({"parameters": [first, second],
+                                   "cosine": float(a @ b) / norm})
+        return {"move": move, "fix": fixed, "trade_offs": trade_offs}
+
+    def _z(self, parameter: str) -> np.ndarray:
+        """The significant effects in standard errors, 0 elsewhere: the direction in which
+        a parameter moves what is measured."""
+        return np.array([e.estimate / e.se if e.significant else 0.0
+                         for e in (self.effects[parameter][v] for v in self.values)])
+
+    def describe(self) -> list[str]:
+        width = max(len(p) for p in self.parameters) + 2
+        lines = [f"effects over each parameter's whole range (upper bound minus lower; "
+                 f"{self.lines} lines, {self.tests} shear tests; * beyond "
+                 f"{SIGNIFICANT:g} standard errors):",
+                 " " * width + "".join(f"{v:>32}" for v in self.values)]
+        for p in self.parameters:
+            cells = []
+            for value, unit in zip(self.values, self.units, strict=True):
+                e = self.effects[p][value]
+                spec = ".2f" if unit == "deg" else ".3g"
+                tol = f" ({e.per_tolerance:+.1f} tol)" if e.per_tolerance is not None else ""
+                mark = "*" if e.significant else " "
+                cells.append(f"{e.estimate:+{spec}} +/- {e.se:{spec}}{tol}{mark}".rjust(32))
+            lines.append(f"{p:<{width}}" + "".join(cells))
+        advice = self.recommendation()
+        lines.append("move: " + (", ".join(advice["move"]) or "none (nothing measurable)"))
+        if advice["fix"]:
+            lines.append("leave fixed (moves nothing measurable): " + ", ".join(advice["fix"]))
+        for pair in advice["trade_offs"]:
+            first, second = pair["parameters"]
+            lines.append(f"trade-off: {first} and {second} move "
+                         f"{' and '.join(self.values)} alike (cosine {pair['cosine']:+.2f}); "
+                         "the targets cannot tell them apart: fix one, or add a target "
+                         "that moves with only one")
+        return lines
+
+    def to_dict(self) -> dict:
+        return {
+            "effects": {p: {v: e.to_dict() for v, e in by_value.items()}
+                        for p, by_value in self.effects.items()},
+            "units": dict(zip(self.values, self.units, strict=True)),
+            "noise_per_test_pa": self.noise_per_test_pa,
+            "lines": self.lines, "tests": self.tests,
+            "recommendation": self.recommendation(),
+        }
+
+
+TARGET_NAMES = {"phi_deg": "phi", "c_pa": "c", "residual_phi_deg": "residual phi",
+                "residual_c_pa": "residual c"}  # value key -> its name in the Target
+
+
+@dataclass(frozen=True)
+class _Line:
+    fit: LineFit
+    sigma: np.ndarray  # the normal stresses of its tests
+    squares: float  # sum of squared residuals
+
+    @property
+    def dof(self) -> int:
+        return len(self.sigma) - 2
+
+    def value(self, index: int, noise_sd: float) -> tuple[float, float]:
+        """phi (index 0, deg) or c (1, Pa), with its standard error at the pooled noise."""
+        sxx = float(np.sum((self.sigma - self.sigma.mean()) ** 2))
+        slope_se = noise_sd / math.sqrt(sxx)
+        if index == 0:
+            return self.fit.phi_deg, math.degrees(slope_se / (1.0 + self.fit.slope**2))
+        n = len(self.sigma)
+        return self.fit.c_pa, noise_sd * math.sqrt(1.0 / n + self.sigma.mean() ** 2 / sxx)
+
+
+def _line(measurements: list[Measurement], strength: str) -> _Line | None:
+    pairs = [pair for m in measurements for pair in m.strengths(strength)]
+    sigma = np.array([s for s, _ in pairs])
+    tau = np.array([t for _, t in pairs])
+    try:
+        fit = fit_failure_line(sigma, tau)
+    except FitError:
+        return None
+    return _Line(fit, sigma, float(np.sum((tau - fit.predict(sigma)) ** 2)))
+
+
+def study(problem: Problem, pilot: list[Measurement],
+          bounds: list[tuple[str, str, Measurement]]) -> Sensitivity:
+    """Effects of every parameter on every value the lines measure. `bounds` holds
+    (parameter name, "min" or "max", line) for each bound that differs from the start; a
+    bound at the start takes the pilot's lines."""
+    strengths = [s for s in VALUES if _line(pilot, s) is not None]
+    values = tuple(name for s in strengths for name in VALUES[s])
+    units = tuple(unit for _ in strengths for unit in ("deg", "Pa"))
+    groups = [pilot] + [[m] for _, _, m in bounds]
+    noise = {}
+    for strength in strengths:
+        fitted = [line for g in groups if (line := _line(g, strength)) is not None]
+        dof = sum(line.dof for line in fitted)
+        noise[strength] = math.sqrt(sum(line.squares for line in fitted) / dof) if dof else (
+            math.nan)
+    tolerance = dict(zip(problem.target.names, problem.target.tolerance, strict=True))
+    effects: dict[str, dict[str, Effect]] = {}
+    for parameter in problem.parameters:
+        ends = {"min": pilot, "max": pilot}
+        ends |= {side: [m] for name, side, m in bounds if name == parameter.name}
+        by_value = {}
+        for strength in strengths:
+            low, high = _line(ends["min"], strength), _line(ends["max"], strength)
+            for index, name in enumerate(VALUES[strength]):
+                if low is None or high is None:
+                    by_value[name] = Effect(math.nan, math.nan, None)
+                    continue
+                a, a_se = low.value(index, noise[strength])
+                b, b_se = high.value(index, noise[strength])
+                tol = tolerance.get(TARGET_NAMES[name])
+                by_value[name] = Effect(b - a, math.hypot(a_se, b_se),
+                                        (b - a) / tol if tol else None)
+        effects[parameter.name] = by_value
+    tests = sum(m.n_tests for g in groups for m in g)
+    return Sensitivity(tuple(p.name for p in problem.parameters), values, units, effects,
+                       noise, len(pilot) + len(bounds), tests)

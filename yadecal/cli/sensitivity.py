@@ -1,0 +1,65 @@
+"""`yadecal sensitivity`: which micro-parameter moves which measured value, before a
+calibration spends its tests."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from yadecal.calibration.calibrator import CalibrationError
+from yadecal.calibration.journal import JournalMismatch
+from yadecal.calibration.plan import PlanError
+from yadecal.calibration.run import bound_lines_cost, run_pilot, run_sensitivity
+from yadecal.cli.common import (
+    InputError,
+    config_argument,
+    jobs_option,
+    out_option,
+    output_directory,
+    prepare_calibration,
+    run_on,
+)
+from yadecal.config import astm_warning
+
+
+@click.command()
+@config_argument
+@out_option("yadecal-calibration")
+@jobs_option
+def sensitivity(config: Path, out: Path, jobs):
+    """Measure the effect of every [calibration.parameters] entry of CONFIG on every value
+    its tests give: peak phi and c, and the residual ones when the tests run past the peak.
+
+    Two lines of new seeds at the start point, then one line at each bound of each
+    parameter (the others at their start). An effect is the change from the lower bound to
+    the upper, with a standard error from the noise of every test pooled, and as a multiple
+    of the target's tolerance. The table ends with which parameters to calibrate, which to
+    leave fixed (they move nothing measurable) and which pairs trade off.
+
+    Writes DIR/sensitivity.json and DIR/sensitivity.png. Its lines are journaled like a
+    calibration's: `yadecal calibrate --plan` or `calibrate` into the same DIR reuses them.
+    Exit status: 0 done, 1 error, 2 bad input.
+    """
+    resolved, settings = prepare_calibration(config, jobs)
+    loaded = resolved.config
+    with output_directory(out), run_on(settings, str(config), loaded, out) as executor:
+        warning = astm_warning(loaded)
+        if warning:
+            click.echo(warning, err=True)
+        try:
+            pilot = run_pilot(loaded, out, executor, executor.jobs, _log)
+            click.echo(f"sensitivity: {bound_lines_cost(loaded, pilot)}")
+            result = run_sensitivity(loaded, out, executor, _log)
+        except (CalibrationError, PlanError) as err:
+            raise click.ClickException(str(err)) from None
+        except JournalMismatch as err:
+            raise InputError(f"{err}; use another --out or delete {out / 'journal.jsonl'}"
+                             ) from None
+    for line in result.describe():
+        click.echo(line)
+    click.echo(f"results in {out}")
+
+
+def _log(message: str) -> None:
+    click.echo(message, err=True)
