@@ -168,3 +168,32 @@ def test_a_test_stopped_after_its_peak_has_a_peak_and_no_residual():
     assert summary.final_displacement_m == pytest.approx(0.5 * TRAVEL)
     with pytest.raises(ForceLogError, match="cut short"):  # unless it says it stopped
         summarize(short, TARGET, TRAVEL)
+
+
+def test_bulk_density_is_the_mass_over_the_volume_under_the_lid():
+    from yadecal.sim.analysis import bulk_densities
+
+    log = synthetic_log()  # lid at 20 mm, sinking 1 um per mm of travel; the peak at 1 mm
+    found = bulk_densities(log, mass_kg=0.3, area_m2=0.01)
+    assert found["bulk_density_kg_m3"] == pytest.approx(0.3 / (0.01 * 0.02))
+    assert found["bulk_density_at_peak_kg_m3"] == pytest.approx(0.3 / (0.01 * (0.02 - 1e-6)))
+
+
+def test_a_failure_line_reports_the_density_per_normal_stress_with_its_spread():
+    from pathlib import Path
+
+    from yadecal.line.failure_line import densities_by_stress
+    from yadecal.sim.runner import TestRecord
+
+    def record(sigma, density, status="ok"):
+        return TestRecord({"normal_stress_pa": sigma, "status": status,
+                           "bulk_density_kg_m3": density,
+                           "bulk_density_at_peak_kg_m3": density - 10}, Path("."), False)
+
+    found = densities_by_stress([record(1e4, 1500.0), record(1e4, 1520.0), record(2e4, 1550.0),
+                                 record(2e4, 9999.0, status="servo_lost")])
+    at_10 = found["bulk_density_kg_m3"]["10000.0"]
+    assert at_10["mean"] == pytest.approx(1510.0) and at_10["n"] == 2
+    assert at_10["sd"] == pytest.approx(np.std([1500.0, 1520.0], ddof=1))
+    assert found["bulk_density_kg_m3"]["20000.0"] == {"mean": 1550.0, "sd": None, "n": 1}
+    assert found["bulk_density_at_peak_kg_m3"]["20000.0"]["mean"] == pytest.approx(1540.0)

@@ -47,6 +47,17 @@ def test_servo_holds_normal_stress_and_nothing_escapes(results, name):
     assert result["n_particles"] == tiny_config().particles.count
 
 
+def test_bulk_density_is_that_of_a_packing_of_spheres(results):
+    """Spheres of the particle density (2600 kg/m3) pack to a solid fraction of about 0.55 to
+    0.65 in a box; the dilation to the peak lowers the density a little, never by a tenth."""
+    for name in ("base", "smooth", "bonded"):
+        result = results[name].result
+        density = result["bulk_density_kg_m3"]
+        assert 0.5 * 2600 < density < 0.7 * 2600, (name, density)
+        assert 0.9 * density < result["bulk_density_at_peak_kg_m3"] <= 1.02 * density, name
+        assert result["sample_mass_kg"] > 0
+
+
 def test_same_config_and_seed_give_the_same_peak(results):
     first, second = results["base"], results["again"]
     assert first.run_dir != second.run_dir

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from yadecal.config import Config
@@ -26,8 +27,10 @@ TEST_COLUMNS = [
     "normal_stress_pa", "seed", "status", "peak_shear_stress_pa", "residual_shear_stress_pa",
     "peak_displacement_m", "final_displacement_m", "stop_reason",
     "measured_normal_stress_pa", "servo_max_rel_error",
-    "inertial_number", "n_particles", "n_escaped", "wall_time_s", "failure_message",
+    "inertial_number", "n_particles", "n_escaped", "bulk_density_kg_m3",
+    "bulk_density_at_peak_kg_m3", "wall_time_s", "failure_message",
 ]
+DENSITIES = ("bulk_density_kg_m3", "bulk_density_at_peak_kg_m3")
 
 PSD_COLUMNS = ("d50_m", "d_max_m")  # of the realised packing (result.json psd)
 
@@ -111,6 +114,25 @@ def run_failure_line(
     return fit_records(records)
 
 
+def densities_by_stress(records: list[TestRecord]) -> dict:
+    """Per normal stress, the mean bulk density of the successful tests, its spread
+    (standard deviation between them; null for one test) and their count."""
+    found: dict = {}
+    for key in DENSITIES:
+        by_stress: dict[str, list[float]] = {}
+        for record in records:
+            value = record.result.get(key)
+            if record.result.get("status") == "ok" and value is not None:
+                by_stress.setdefault(str(float(record.result["normal_stress_pa"])), []).append(
+                    float(value))
+        if by_stress:
+            found[key] = {stress: {"mean": float(np.mean(values)),
+                                   "sd": float(np.std(values, ddof=1)) if len(values) > 1
+                                   else None, "n": len(values)}
+                          for stress, values in by_stress.items()}
+    return found
+
+
 def write_outputs(line: LineRun, config: Config, out: Path) -> None:
     """tests.csv, failure_line.json and the plots of a failure line, into `out`; with the
     Jenike procedure its yield locus too."""
@@ -124,6 +146,7 @@ def write_outputs(line: LineRun, config: Config, out: Path) -> None:
     summary["n_tests"] = len(line.records)
     summary["n_failed"] = line.n_failed
     summary["particles.size_scale"] = config.particles.size_scale
+    summary |= densities_by_stress(line.records)
     write_json_atomic(out / "failure_line.json", summary)
     if line.fits:
         target = (config.target.phi_deg, config.target.c_pa) if config.target else None

@@ -163,6 +163,16 @@ def preshear_point(log: pd.DataFrame, window_m: float) -> dict:
     }
 
 
+def bulk_densities(log: pd.DataFrame, mass_kg: float, area_m2: float) -> dict:
+    """The spheres' mass over the volume under the lid (the nominal area times the lid's
+    height above the floor's top, z = 0): after consolidation (the shear log's first row)
+    and at the peak. The density every lab measures beside its shear test."""
+    height = log["lid_height_m"].to_numpy(dtype=float)
+    peak = int(np.argmax(log["shear_stress_pa"].to_numpy(dtype=float)))
+    return {"bulk_density_kg_m3": mass_kg / (area_m2 * height[0]),
+            "bulk_density_at_peak_kg_m3": mass_kg / (area_m2 * height[peak])}
+
+
 def split_box_summary(log: pd.DataFrame, travel_m: float) -> dict:
     """What a user needs to correct sigma and tau their own way: the upper sample's weight
     (already in normal_stress_pa), the load the lower lip carries instead of the shear plane,

@@ -435,7 +435,7 @@ def _assess(test: ShearTest, run: checks.FinishedRun) -> dict:
     failure = checks.first_failure(run)
     if failure is not None:
         return _failure_record(failure, run)
-    from yadecal.sim.analysis import shear_band_thickness, split_box_summary
+    from yadecal.sim.analysis import bulk_densities, shear_band_thickness, split_box_summary
 
     scene = run.scene
     stop = scene["phases"].get("stop") or {"reason": "full_travel"}
@@ -459,7 +459,10 @@ def _assess(test: ShearTest, run: checks.FinishedRun) -> dict:
             run.log, summary.final_displacement_m if stopped else test.config.shear.displacement
         ),
         **{k: scene[k] for k in ("nominal_area_m2", "contact_friction_deg",
-                                 "duplicate_wall_contacts", "psd") if k in scene},
+                                 "duplicate_wall_contacts", "psd", "sample_mass_kg")
+           if k in scene},
+        **(bulk_densities(run.log, scene["sample_mass_kg"], scene["nominal_area_m2"])
+           if "sample_mass_kg" in scene else {}),
         "phases": scene["phases"],
         "status": "ok",
     }
