@@ -53,7 +53,7 @@ class _Commands(click.Group):
 def main():
     """Calibrate YADE DEM micro-parameters against a Jenike shear test.
 
-    All commands read one TOML config (SI units, angles in degrees); see README.md
+    All commands read one TOML config (SI units, angles in degrees); see docs/config.md
     for its keys. Typical use: `yadecal shear CONFIG` for a failure line,
     `yadecal calibrate CONFIG` to hit a measured phi and c.
     """
