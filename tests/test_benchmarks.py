@@ -25,8 +25,8 @@ from yadecal.sim.store import RESULT_FILE, SAMPLES, TESTS, RunStore, write_json_
 
 MODULES = ("benchlib", "calibration_noise", "calibrators", "common_consolidation",
            "comparison_plot", "comparison_report", "comparison_table", "failure_line",
-           "lab_limit", "lab_sheet", "lip_share", "overhead", "peak_estimators", "quasistatic",
-           "scaling", "speedup", "step_cost")
+           "lab_limit", "lab_sheet", "lip_share", "noise_compare", "overhead", "peak_estimators",
+           "quasistatic", "scaling", "speedup", "step_cost")
 
 
 @pytest.fixture(scope="module")

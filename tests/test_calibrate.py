@@ -15,17 +15,21 @@ import pytest
 from click.testing import CliRunner
 
 from tests.conftest import ROOT, write_toml
-from tests.shear_doubles import Line
+from tests.shear_doubles import STARTS as NOISY_STARTS
+from tests.shear_doubles import Line, NoisyShearDouble, noisy_problem
 from yadecal.calibration import run as calibration_run
 from yadecal.calibration.calibrator import (
     COHESION_PARAMETERS,
+    TRUST_RADIUS,
     CalibrationError,
     Parameter,
     Problem,
     Status,
     Target,
+    _Run,
     calibrate,
 )
+from yadecal.calibration.evidence import LineRequest, quiet
 from yadecal.calibration.journal import Journal
 from yadecal.calibration.plots import plot_convergence
 from yadecal.calibration.run import journal_fingerprint
@@ -251,6 +255,52 @@ def test_staged_without_cohesion_parameter_falls_back_to_joint():
     outcome = calibrate(problem, AnalyticShearDouble())
     assert_converged(outcome, problem)
     assert {it["stage"] for it in outcome.iterations} == {"joint"}
+
+
+def test_within_the_noise_the_new_seeds_go_to_the_model_s_predicted_point():
+    # on the double as noisy as the measured scene: once the error is within the noise and the
+    # model's step stays inside its trust region, the lines of seeds go to that step, a point
+    # not measured before, and its first line is compared (and accepted or not) like a step
+    events = []
+    double = NoisyShearDouble(seed=0)
+    outcome = calibrate(noisy_problem(NOISY_STARTS[2]), double,
+                        log=lambda message: events.append((message, len(double.points))))
+    assert outcome.status is Status.CONVERGED, outcome.message
+    rows = outcome.iterations
+    placed = [(int(m.split(": ")[-1].split()[0]), at) for m, at in events if "predicted" in m]
+    assert len(placed) >= 2
+    for count, at in placed:
+        batch = rows[at:at + count]
+        assert len(batch) == count
+        assert [row["kind"] for row in batch] == ["step"] + ["replicate"] * (count - 1)
+        assert [row["replicate"] for row in batch] == list(range(count))
+        assert all(row["parameters"] == batch[0]["parameters"] for row in batch)
+        assert batch[0]["parameters"] not in [row["parameters"] for row in rows[:at]]
+        assert batch[0]["accepted"] in (True, False)  # judged like a step
+    assert any(rows[at]["accepted"] for _, at in placed)
+
+
+def test_a_step_held_by_the_trust_radius_is_no_predicted_point():
+    # the model's step leaves the trust region when the radius is shorter than it: the seeds
+    # then stay at the best point (None), and with room for the step they go to it
+    names = ("friction_deg", "cohesion")
+    start = {"friction_deg": 30.0, "cohesion": 700.0}
+    run = _Run(make_problem(start, names, method="joint"), AnalyticShearDouble(noise_pa=1.0),
+               None, quiet)
+    run._measure([LineRequest("start", run.best_point)])
+    fit = run.evidence.fit(run.best_point)
+    run._measure(run.planner.perturbations(run.best_point, [0, 1], fit.macros(fit.center)))
+    fit = run.evidence.fit(run.best_point)
+    _, _, known = run.planner.classify(fit, run.stage, run.set_aside)
+    estimate = fit.macros(fit.center)
+    run.radius = TRUST_RADIUS
+    predicted = run._predicted(fit, known, estimate)
+    assert predicted is not None
+    reach = np.max(np.abs(run.evidence.scaled(predicted) - fit.center))
+    assert 0 < reach < TRUST_RADIUS
+    assert predicted == pytest.approx({"friction_deg": 32.0, "cohesion": 800.0}, rel=0.05)
+    run.radius = reach / 2
+    assert run._predicted(fit, known, estimate) is None
 
 
 @pytest.mark.parametrize("seed", range(5))

@@ -13,7 +13,9 @@ uncertainties come from it.  Each iteration then decides, in this order:
   perturbation or another block of seeds); it is set aside only once its effect over its whole
   range is confidently below half a tolerance, never on one noisy pair;
 - once the Jacobian is known, and the remaining error is within the model's noise: more seeds
-  at the best point, or NOISE_FLOOR when the budget cannot buy the precision;
+  where the calibration will end (the model's step when it stays inside the trust region, its
+  first line compared like a step; else the best point), or NOISE_FLOOR when the budget cannot
+  buy the precision;
 - else a bounded trust-region Gauss-Newton step on the model's Jacobian of the parameters
   whose effect is known, in the same batch as the perturbations.
 
@@ -62,6 +64,7 @@ __all__ = [
 
 TRUST_RADIUS = 0.5  # largest step of any scaled parameter
 MIN_TRUST_RADIUS = TRUST_RADIUS / 32  # steps below ~1.5 % of a range drown in the noise
+INSIDE = 1e-6  # a step shorter than the trust radius by this fraction was not held by it
 BLOCKING = 0.1  # when steps keep failing and the model's best gains less than this: blocked
 
 
@@ -151,7 +154,7 @@ class _Run:
         noisy = within_noise(self.target, stage.rows, off, estimate, se)
         if noisy and settled:
             wanted = {k: self.target.tolerance[k] / NOISE_SIGMAS for k in stage.rows if k in off}
-            return self._replicate_best(fit, wanted, noisy)
+            return self._replicate(fit, wanted, noisy, self._predicted(fit, known, estimate))
         if not (unmeasured or unresolved or known):
             return self._finish(
                 Status.BLOCKED,
@@ -190,12 +193,20 @@ class _Run:
             f"{tolerance[k] / se[k]:.2g} standard errors ({se[k]:.3g} {units[k]}) wide"
             for k in unsure
         )
-        return self._replicate_best(fit, {k: tolerance[k] / NOISE_SIGMAS for k in unsure},
-                                    detail)
+        return self._replicate(fit, {k: tolerance[k] / NOISE_SIGMAS for k in unsure}, detail)
 
     def _step(self, fit, known, estimate, radius=None, useless=NEGLIGIBLE):
         return self.planner.step(fit, self.stage, known, estimate, self.best_point,
                                  radius or self.radius, useless)
+
+    def _predicted(self, fit, known, estimate) -> dict | None:
+        """Where the model puts the end of the calibration: its step, if that stays inside the
+        trust region (the model's own best is where it is trusted), else None."""
+        step = self._step(fit, known, estimate) if known else None
+        if step is None:
+            return None
+        reach = float(np.max(np.abs(self.evidence.scaled(step) - fit.center)))
+        return step if reach < self.radius * (1 - INSIDE) else None
 
     def _floor_or_none(self, fit, known, estimate) -> Outcome | None:
         """Steps have shrunk below MIN_TRUST_RADIUS: nothing to gain if the model's own best
@@ -247,9 +258,12 @@ class _Run:
                 self.log(f"step to {show(self.names, row['parameters'])} rejected")
         return None
 
-    def _replicate_best(self, fit: Model, wanted: dict[int, float], detail) -> Outcome | None:
-        """Buy precision at the best point with new seeds, if the budget can buy enough of it:
-        the standard error of each value k in `wanted` must fall to wanted[k]."""
+    def _replicate(self, fit: Model, wanted: dict[int, float], detail,
+                   predicted: dict | None = None) -> Outcome | None:
+        """Buy precision with new seeds, if the budget can buy enough of it: the standard error
+        of each value k in `wanted` must fall to wanted[k].  The lines go to the `predicted`
+        point when there is one (a step whose first line is compared like one), since that is
+        where the calibration will end; else to the best point."""
         count, needed = self.planner.replicates(fit, wanted)
         if count == 0:
             return self._finish(
@@ -258,6 +272,10 @@ class _Run:
                 f"{needed * self.problem.tests_per_line} more shear tests, more than the "
                 f"{self.evidence.left} left of max_simulations",
             )
+        if predicted is not None:
+            self.log(f"{detail}: {count} line(s) of seeds at the model's predicted point "
+                     f"{show(self.names, predicted)}")
+            return self._spend(self.evidence.numbered([LineRequest("step", predicted)] * count))
         self.log(f"{detail}: {count} more line(s) of new seeds at the best point")
         start = max(self.evidence.next_replicate(self.best_point), 1)
         return self._spend([
