@@ -59,8 +59,10 @@ def measured_target(problem, seed: int, tests: int, peak=response):
 
 
 def one_run(start: dict, seed: int, method: str, budget: int, residual: bool,
-            target_tests: int = 0, cohesion_scale: str = "", peak=response) -> dict:
-    problem = noisy_problem(start, method=method, max_simulations=budget, peak=peak)
+            target_tests: int = 0, cohesion_scale: str = "", peak=response,
+            width: int = 0) -> dict:
+    problem = dataclasses.replace(
+        noisy_problem(start, method=method, max_simulations=budget, peak=peak), width=width)
     if cohesion_scale:
         problem = dataclasses.replace(problem, parameters=tuple(
             dataclasses.replace(p, scale=cohesion_scale) if p.name == "cohesion" else p
@@ -80,6 +82,7 @@ def one_run(start: dict, seed: int, method: str, budget: int, residual: bool,
     return {
         "status": outcome.status.name,
         "tests": outcome.n_simulations,
+        "rounds": len(outcome.rounds),
         "true_line_within_tolerance": abs(phi - target.phi_deg) <= target.phi_tol_deg
         and abs(c - target.c_pa) <= target.c_tol_pa,
         "true_phi_error_deg": phi - target.phi_deg,

@@ -23,7 +23,8 @@ from yadecal.sim import runner
 from yadecal.sim.runner import SCRIPT_FILE
 from yadecal.sim.store import RESULT_FILE, SAMPLES, TESTS, RunStore, write_json_atomic
 
-MODULES = ("benchlib", "calibration_noise", "calibrators", "common_consolidation",
+MODULES = ("benchlib", "calibration_noise", "calibration_width", "calibrators",
+           "common_consolidation",
            "comparison_plot", "comparison_report", "comparison_table", "failure_line",
            "lab_limit", "lab_sheet", "lip_share", "noise_compare", "overhead", "peak_estimators",
            "quasistatic", "scaling", "speedup", "step_cost")

@@ -1,5 +1,6 @@
 """Calibrator against a fast closed-form test double of the YADE failure-line evaluation."""
 
+import dataclasses
 import importlib
 import json
 import math
@@ -474,6 +475,87 @@ def test_resume_from_a_journal_cut_at_every_point(tmp_path, method, nonlinear, p
         assert path.read_text() == full_text, k
 
 
+def test_without_a_width_each_decision_is_one_round():
+    names = ("friction_deg", "cohesion")
+    problem = make_problem({"friction_deg": 25.0, "cohesion": 500.0}, names, method="joint")
+    double = AnalyticShearDouble()
+    outcome = calibrate(problem, double)
+    assert outcome.rounds == [16 * len(batch) for batch in double.batches]
+    assert outcome.to_dict()["rounds"] == outcome.rounds
+
+
+def noisy_at(width, seed=0, start=NOISY_STARTS[0]):
+    double = NoisyShearDouble(seed=seed)
+    batches = []
+
+    def evaluate(points, replicates=None):
+        batches.append(list(zip(points, replicates or [0] * len(points), strict=True)))
+        return double(points, replicates)
+
+    problem = dataclasses.replace(noisy_problem(start), width=width)
+    return problem, calibrate(problem, evaluate), batches
+
+
+def test_a_round_holds_at_most_the_width_and_the_start_s_has_every_perturbation():
+    problem, outcome, batches = noisy_at(32)
+    assert outcome.status is Status.CONVERGED, outcome.message
+    assert outcome.rounds == [8 * len(batch) for batch in batches]
+    assert max(outcome.rounds) <= 32 and sum(outcome.rounds) == outcome.n_simulations
+    start = problem.parameters[0].start, problem.parameters[1].start
+    first = [point for point, _ in batches[0]]
+    assert first[0] == {"friction_deg": start[0], "cohesion": start[1]}
+    moved = [next(name for name in point if point[name] != first[0][name]) for point in first[1:]]
+    assert moved == ["friction_deg", "cohesion", "friction_deg"]  # up, up, then down
+    assert first[1]["friction_deg"] > start[0] > first[3]["friction_deg"]
+
+
+def rounds_of(outcome, batches):
+    rows = iter(outcome.iterations)
+    return [[next(rows) for _ in batch] for batch in batches]
+
+
+def test_a_wide_round_holds_the_step_and_the_seeds_a_decision_there_would_send():
+    _, outcome, batches = noisy_at(64)
+    assert outcome.status is Status.CONVERGED, outcome.message
+    stepped = [r for r in rounds_of(outcome, batches) if any(row["kind"] == "step" for row in r)]
+    seeded = 0
+    for round_rows in stepped:
+        step = next(row for row in round_rows if row["kind"] == "step")
+        seeds = [row for row in round_rows
+                 if row["kind"] == "replicate" and row["parameters"] == step["parameters"]]
+        assert [row["replicate"] for row in seeds] == list(range(1, len(seeds) + 1))
+        assert len(seeds) <= 3  # at most one batch of seeds, as a decision there would send
+        seeded += bool(seeds)
+    assert seeded
+    assert len(batches) < len(noisy_at(8)[2]) / 2
+
+
+def test_a_step_short_of_the_end_gets_a_line_either_side_along_the_least_known_parameter():
+    _, outcome, batches = noisy_at(64, seed=2, start=NOISY_STARTS[1])
+    wide = [r for r in rounds_of(outcome, batches) if any(row["kind"] == "neighbour" for row in r)]
+    assert wide
+    for round_rows in wide:
+        [step] = [row["parameters"] for row in round_rows if row["kind"] == "step"]
+        neighbours = [row["parameters"] for row in round_rows if row["kind"] == "neighbour"]
+        assert len(neighbours) == 2
+        [moved] = {name for point in neighbours for name in step if point[name] != step[name]}
+        assert neighbours[1][moved] < step[moved] < neighbours[0][moved]  # up, then down
+
+
+def test_a_width_is_deterministic_and_resumes_from_a_journal(tmp_path):
+    problem, reference, _ = noisy_at(32, seed=3)
+    assert as_json(noisy_at(32, seed=3)[1]) == as_json(reference)
+    full = tmp_path / "full.jsonl"
+    assert as_json(calibrate(problem, NoisyShearDouble(seed=3), Journal(full))) == as_json(
+        reference)
+    lines = full.read_text().splitlines(keepends=True)
+    for k in range(1, len(lines), 5):
+        path = tmp_path / f"cut{k}.jsonl"
+        path.write_text("".join(lines[:k]))
+        resumed = calibrate(problem, NoisyShearDouble(seed=3), Journal(path))
+        assert as_json(resumed) == as_json(reference), k
+
+
 def test_journal_stores_the_extras_of_the_evaluation_result(tmp_path):
     journal = Journal(tmp_path / "j.jsonl")
     calibrate(make_problem(STARTS[0]), AnalyticShearDouble(), journal)
@@ -526,6 +608,8 @@ def test_invalid_problems_are_rejected():
         Parameter("friction_deg", 60.0, 10.0, 50.0)
     with pytest.raises(ValueError):
         make_problem(STARTS[0], method="simplex")
+    with pytest.raises(ValueError, match="width"):
+        make_problem(STARTS[0], width=-1)
 
 
 def test_plot_convergence_writes_png(tmp_path):

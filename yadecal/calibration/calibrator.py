@@ -31,6 +31,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from yadecal.calibration import widen
 from yadecal.calibration.diagnosis import NOISE_SIGMAS, blocked, within_noise
 from yadecal.calibration.evidence import (
     CalibrationError,
@@ -43,7 +44,14 @@ from yadecal.calibration.evidence import (
     quiet,
 )
 from yadecal.calibration.journal import Journal
-from yadecal.calibration.moves import NEGLIGIBLE, PERTURBATION, Planner, Stage, show
+from yadecal.calibration.moves import (
+    MAX_REPLICATES_PER_BATCH,
+    NEGLIGIBLE,
+    PERTURBATION,
+    Planner,
+    Stage,
+    show,
+)
 from yadecal.calibration.outcome import Outcome, Status, build_outcome
 from yadecal.calibration.problem import (
     COHESION_PARAMETERS,
@@ -127,12 +135,15 @@ class _Run:
         n = len(self.names)
         if self.evidence.left < (1 + n) * self.problem.tests_per_line:
             return self._budget("start", 1 + n)
-        rows = self._measure([LineRequest("start", self.best_point),
-                              *self.evidence.pilot_lines(self.best_point)])
+        first = [LineRequest("start", self.best_point),
+                 *self.evidence.pilot_lines(self.best_point)]
+        extra = widen.start_lines(self.planner, self.best_point)[:self.evidence.room(len(first))]
+        rows = self._measure(first + extra)
         _, sigmas, taus = self.evidence.primary()
         if len(taus) < 2 or len(set(sigmas)) < 2:
             raise CalibrationError(f"no failure line could be fitted at {self.best_point}")
         rows[0]["accepted"] = True
+        self._choose(rows[len(first):], extra)
         outcome = None
         while outcome is None:
             outcome = self._iterate()
@@ -175,7 +186,27 @@ class _Run:
             return self._blocked(fit, known, estimate)
         batch += self.planner.perturbations(self.best_point, unmeasured, estimate)
         batch += [self.planner.design(fit, stage, i, self.best_point) for i in unresolved]
-        return self._spend(self.evidence.numbered(batch))
+        return self._spend(self.evidence.numbered(batch + self._extras(fit, known, estimate,
+                                                                        step, noisy, batch)))
+
+    def _extras(self, fit, known, estimate, step, noisy, batch) -> list[LineRequest]:
+        """What the round's free slots get (widen): the lines around the step, also around
+        the step the noise kept out of this decision."""
+        room = self.evidence.room(len(batch))
+        if not room:
+            return []
+        stepped = step is not None
+        if not stepped and known and noisy:
+            step = self._step(fit, known, estimate)
+        if step is None:
+            return []
+        wanted = {k: self.target.tolerance[k] / NOISE_SIGMAS for k in self.stage.rows}
+        # what a decision there would send next: at most one batch of seeds
+        seeds = min(self.planner.lines_for_precision(fit, wanted, room),
+                    MAX_REPLICATES_PER_BATCH) - 1
+        ends = self._predicted(fit, known, estimate) == step
+        lines = widen.around_step(self.planner, fit, self.stage, step, seeds, ends)
+        return lines[int(stepped):][:room]
 
     def _finish_or_sharpen(self, fit: Model, estimate, se) -> Outcome | None:
         """Every value is within tolerance: converged if each is also known to within half
@@ -233,7 +264,12 @@ class _Run:
         if affordable == 0:
             return self._budget(batch[0].kind, len(batch))
         batch = batch[:affordable]
-        rows = self._measure(batch)
+        self._choose(self._measure(batch), batch)
+        return None
+
+    def _choose(self, rows: list[dict], batch: list[LineRequest]) -> None:
+        """Continue from the best new point of a measured batch, if one beats the best point;
+        a step's trust radius grows when it is taken, else shrinks."""
         better = {}
         for row, line in zip(rows, batch, strict=True):
             if line.replicate == 0:
@@ -256,7 +292,6 @@ class _Run:
             else:
                 self.radius /= 2  # not to the step's length: a step of few parameters is short
                 self.log(f"step to {show(self.names, row['parameters'])} rejected")
-        return None
 
     def _replicate(self, fit: Model, wanted: dict[int, float], detail,
                    predicted: dict | None = None) -> Outcome | None:

@@ -154,16 +154,23 @@ class Evidence:
         self.lines_at: dict[tuple, int] = {}  # lines measured per point (its next replicate)
         self.points: list[dict[str, float]] = []  # of every line measured, in order
         self.spent = 0
+        self.rounds: list[int] = []  # tests of each round: evaluate calls one after another
         self.history: list[dict] = []  # one row per line measured, in order
 
     def measure(self, lines: list[LineRequest], stage: str,
                 error_of: Callable[[np.ndarray], float]) -> list[dict]:
         """Measure the lines; returns their new rows of the history, in order (`stage` and
-        `error_of` its values say where the calibration stood)."""
-        measured = measure_lines(
-            self.evaluate, self.journal, [line.point for line in lines],
-            [line.replicate for line in lines], self.log,
-        )
+        `error_of` its values say where the calibration stood).  They go in rounds of at most
+        lines_per_round(), one after another, as a cluster of that width runs them."""
+        per_round = self.lines_per_round() or len(lines)
+        measured = []
+        for first in range(0, len(lines), per_round):
+            chunk = lines[first:first + per_round]
+            measured += measure_lines(
+                self.evaluate, self.journal, [line.point for line in chunk],
+                [line.replicate for line in chunk], self.log,
+            )
+            self.rounds.append(sum(m.n_tests for m in measured[first:]))
         rows = []
         for line, m in zip(lines, measured, strict=True):
             self._add(line, m)
@@ -231,6 +238,19 @@ class Evidence:
 
     def affordable_lines(self) -> int:
         return max(0, self.left // self.problem.tests_per_line)
+
+    def lines_per_round(self) -> int:
+        """Lines one round runs at once: 0 when the problem has no width (a decision's lines
+        are one round, however many); at least 1 (a line wider than the width still runs)."""
+        width = self.problem.width
+        return max(1, width // self.problem.tests_per_line) if width else 0
+
+    def room(self, lines: int) -> int:
+        """Slots the last round of `lines` leaves free, within the budget."""
+        per_round = self.lines_per_round()
+        if not per_round or lines == 0:
+            return 0
+        return min(-lines % per_round, self.affordable_lines() - lines)
 
     def next_replicate(self, point: dict[str, float]) -> int:
         return self.lines_at.get(point_key(point), 0)

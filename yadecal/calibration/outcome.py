@@ -67,6 +67,7 @@ class Outcome:
     caveat: str  # one line when a parameter is not identified, else ""
     model: dict  # noise per test and the tests behind the model
     iterations: list[dict]  # one per evaluated line, in order
+    rounds: list[int]  # shear tests of each round (lines measured at once), in order
     macros: list[dict]  # every matched value (phi, c, residual ones) with its se and target
 
     @property
@@ -124,6 +125,7 @@ def build_outcome(
             "strength": problem.strength,
         },
         iterations=iterations,
+        rounds=list(evidence.rounds),
         macros=[
             {"name": name, "value": float(value), "se": float(error), "unit": unit,
              "target": float(goal), "tolerance": float(tolerance)}

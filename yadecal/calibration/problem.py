@@ -202,6 +202,9 @@ class Problem:
     tests_per_line: int = 16
     strength: str = "peak"
     preshear_normal_stress_pa: float | None = None  # of the Jenike procedure, for locus targets
+    # shear tests one round can run at once (the cluster's slots): a round with room left gets
+    # lines the calibration would want next; 0: each decision's lines alone, one round each
+    width: int = 0
 
     def __post_init__(self):
         names = [p.name for p in self.parameters]
@@ -211,6 +214,8 @@ class Problem:
             raise ValueError(f"method must be one of {METHODS}, not {self.method!r}")
         if self.tests_per_line < 1:
             raise ValueError("tests_per_line must be at least 1")
+        if self.width < 0:
+            raise ValueError("width must be 0 (one decision per round) or a number of tests")
         if self.strength not in STRENGTHS:
             raise ValueError(f"strength must be one of {STRENGTHS}, not {self.strength!r}")
         if self.target.residual is not None and self.strength != "peak":
