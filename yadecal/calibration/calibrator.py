@@ -19,7 +19,9 @@ uncertainties come from it.  Each iteration then decides, in this order:
 - else a bounded trust-region Gauss-Newton step on the model's Jacobian of the parameters
   whose effect is known, in the same batch as the perturbations.
 
-The calibrator is deterministic, so with a journal a resumed run replays the same path.
+With a width (Problem.width, the tests one round runs at once) a round's free slots get the
+lines it would want next (widen).  The calibrator is deterministic for a given width, so with
+a journal a resumed run replays the same path.
 This module is the state machine; the evidence and the model (evidence), where
 lines go (moves), why it stops (diagnosis) and what it reports
 (outcome) live beside it, in this package.
