@@ -542,6 +542,14 @@ def test_a_step_short_of_the_end_gets_a_line_either_side_along_the_least_known_p
         assert neighbours[1][moved] < step[moved] < neighbours[0][moved]  # up, then down
 
 
+def test_a_wide_round_stays_within_the_budget():
+    problem = dataclasses.replace(noisy_problem(NOISY_STARTS[2], max_simulations=100), width=64)
+    double = NoisyShearDouble(seed=1)
+    outcome = calibrate(problem, double)
+    assert outcome.n_simulations == double.n_tests == sum(outcome.rounds) <= 100
+    assert max(outcome.rounds) <= 64
+
+
 def test_a_width_is_deterministic_and_resumes_from_a_journal(tmp_path):
     problem, reference, _ = noisy_at(32, seed=3)
     assert as_json(noisy_at(32, seed=3)[1]) == as_json(reference)

@@ -250,7 +250,7 @@ class Evidence:
         per_round = self.lines_per_round()
         if not per_round or lines == 0:
             return 0
-        return min(-lines % per_round, self.affordable_lines() - lines)
+        return max(0, min(-lines % per_round, self.affordable_lines() - lines))
 
     def next_replicate(self, point: dict[str, float]) -> int:
         return self.lines_at.get(point_key(point), 0)
