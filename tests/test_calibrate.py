@@ -1,5 +1,6 @@
 """Calibrator against a fast closed-form test double of the YADE failure-line evaluation."""
 
+import dataclasses
 import importlib
 import json
 import math
@@ -15,17 +16,21 @@ import pytest
 from click.testing import CliRunner
 
 from tests.conftest import ROOT, write_toml
-from tests.shear_doubles import Line
+from tests.shear_doubles import STARTS as NOISY_STARTS
+from tests.shear_doubles import Line, NoisyShearDouble, noisy_problem
 from yadecal.calibration import run as calibration_run
 from yadecal.calibration.calibrator import (
     COHESION_PARAMETERS,
+    TRUST_RADIUS,
     CalibrationError,
     Parameter,
     Problem,
     Status,
     Target,
+    _Run,
     calibrate,
 )
+from yadecal.calibration.evidence import LineRequest, quiet
 from yadecal.calibration.journal import Journal
 from yadecal.calibration.plots import plot_convergence
 from yadecal.calibration.run import journal_fingerprint
@@ -253,6 +258,52 @@ def test_staged_without_cohesion_parameter_falls_back_to_joint():
     assert {it["stage"] for it in outcome.iterations} == {"joint"}
 
 
+def test_within_the_noise_the_new_seeds_go_to_the_model_s_predicted_point():
+    # on the double as noisy as the measured scene: once the error is within the noise and the
+    # model's step stays inside its trust region, the lines of seeds go to that step, a point
+    # not measured before, and its first line is compared (and accepted or not) like a step
+    events = []
+    double = NoisyShearDouble(seed=0)
+    outcome = calibrate(noisy_problem(NOISY_STARTS[2]), double,
+                        log=lambda message: events.append((message, len(double.points))))
+    assert outcome.status is Status.CONVERGED, outcome.message
+    rows = outcome.iterations
+    placed = [(int(m.split(": ")[-1].split()[0]), at) for m, at in events if "predicted" in m]
+    assert len(placed) >= 2
+    for count, at in placed:
+        batch = rows[at:at + count]
+        assert len(batch) == count
+        assert [row["kind"] for row in batch] == ["step"] + ["replicate"] * (count - 1)
+        assert [row["replicate"] for row in batch] == list(range(count))
+        assert all(row["parameters"] == batch[0]["parameters"] for row in batch)
+        assert batch[0]["parameters"] not in [row["parameters"] for row in rows[:at]]
+        assert batch[0]["accepted"] in (True, False)  # judged like a step
+    assert any(rows[at]["accepted"] for _, at in placed)
+
+
+def test_a_step_held_by_the_trust_radius_is_no_predicted_point():
+    # the model's step leaves the trust region when the radius is shorter than it: the seeds
+    # then stay at the best point (None), and with room for the step they go to it
+    names = ("friction_deg", "cohesion")
+    start = {"friction_deg": 30.0, "cohesion": 700.0}
+    run = _Run(make_problem(start, names, method="joint"), AnalyticShearDouble(noise_pa=1.0),
+               None, quiet)
+    run._measure([LineRequest("start", run.best_point)])
+    fit = run.evidence.fit(run.best_point)
+    run._measure(run.planner.perturbations(run.best_point, [0, 1], fit.macros(fit.center)))
+    fit = run.evidence.fit(run.best_point)
+    _, _, known = run.planner.classify(fit, run.stage, run.set_aside)
+    estimate = fit.macros(fit.center)
+    run.radius = TRUST_RADIUS
+    predicted = run._predicted(fit, known, estimate)
+    assert predicted is not None
+    reach = np.max(np.abs(run.evidence.scaled(predicted) - fit.center))
+    assert 0 < reach < TRUST_RADIUS
+    assert predicted == pytest.approx({"friction_deg": 32.0, "cohesion": 800.0}, rel=0.05)
+    run.radius = reach / 2
+    assert run._predicted(fit, known, estimate) is None
+
+
 @pytest.mark.parametrize("seed", range(5))
 def test_noise_floor_when_tolerance_is_below_the_noise(seed):
     # 25 Pa per test: a 16-test line has standard errors of about 0.2 deg and 15 Pa
@@ -424,6 +475,95 @@ def test_resume_from_a_journal_cut_at_every_point(tmp_path, method, nonlinear, p
         assert path.read_text() == full_text, k
 
 
+def test_without_a_width_each_decision_is_one_round():
+    names = ("friction_deg", "cohesion")
+    problem = make_problem({"friction_deg": 25.0, "cohesion": 500.0}, names, method="joint")
+    double = AnalyticShearDouble()
+    outcome = calibrate(problem, double)
+    assert outcome.rounds == [16 * len(batch) for batch in double.batches]
+    assert outcome.to_dict()["rounds"] == outcome.rounds
+
+
+def noisy_at(width, seed=0, start=NOISY_STARTS[0]):
+    double = NoisyShearDouble(seed=seed)
+    batches = []
+
+    def evaluate(points, replicates=None):
+        batches.append(list(zip(points, replicates or [0] * len(points), strict=True)))
+        return double(points, replicates)
+
+    problem = dataclasses.replace(noisy_problem(start), width=width)
+    return problem, calibrate(problem, evaluate), batches
+
+
+def test_a_round_holds_at_most_the_width_and_the_start_s_has_every_perturbation():
+    problem, outcome, batches = noisy_at(32)
+    assert outcome.status is Status.CONVERGED, outcome.message
+    assert outcome.rounds == [8 * len(batch) for batch in batches]
+    assert max(outcome.rounds) <= 32 and sum(outcome.rounds) == outcome.n_simulations
+    start = problem.parameters[0].start, problem.parameters[1].start
+    first = [point for point, _ in batches[0]]
+    assert first[0] == {"friction_deg": start[0], "cohesion": start[1]}
+    moved = [next(name for name in point if point[name] != first[0][name]) for point in first[1:]]
+    assert moved == ["friction_deg", "cohesion", "friction_deg"]  # up, up, then down
+    assert first[1]["friction_deg"] > start[0] > first[3]["friction_deg"]
+
+
+def rounds_of(outcome, batches):
+    rows = iter(outcome.iterations)
+    return [[next(rows) for _ in batch] for batch in batches]
+
+
+def test_a_wide_round_holds_the_step_and_the_seeds_a_decision_there_would_send():
+    _, outcome, batches = noisy_at(64)
+    assert outcome.status is Status.CONVERGED, outcome.message
+    stepped = [r for r in rounds_of(outcome, batches) if any(row["kind"] == "step" for row in r)]
+    seeded = 0
+    for round_rows in stepped:
+        step = next(row for row in round_rows if row["kind"] == "step")
+        seeds = [row for row in round_rows
+                 if row["kind"] == "replicate" and row["parameters"] == step["parameters"]]
+        assert [row["replicate"] for row in seeds] == list(range(1, len(seeds) + 1))
+        assert len(seeds) <= 3  # at most one batch of seeds, as a decision there would send
+        seeded += bool(seeds)
+    assert seeded
+    assert len(batches) < len(noisy_at(8)[2]) / 2
+
+
+def test_a_step_short_of_the_end_gets_a_line_either_side_along_the_least_known_parameter():
+    _, outcome, batches = noisy_at(64, seed=2, start=NOISY_STARTS[1])
+    wide = [r for r in rounds_of(outcome, batches) if any(row["kind"] == "neighbour" for row in r)]
+    assert wide
+    for round_rows in wide:
+        [step] = [row["parameters"] for row in round_rows if row["kind"] == "step"]
+        neighbours = [row["parameters"] for row in round_rows if row["kind"] == "neighbour"]
+        assert len(neighbours) == 2
+        [moved] = {name for point in neighbours for name in step if point[name] != step[name]}
+        assert neighbours[1][moved] < step[moved] < neighbours[0][moved]  # up, then down
+
+
+def test_a_wide_round_stays_within_the_budget():
+    problem = dataclasses.replace(noisy_problem(NOISY_STARTS[2], max_simulations=100), width=64)
+    double = NoisyShearDouble(seed=1)
+    outcome = calibrate(problem, double)
+    assert outcome.n_simulations == double.n_tests == sum(outcome.rounds) <= 100
+    assert max(outcome.rounds) <= 64
+
+
+def test_a_width_is_deterministic_and_resumes_from_a_journal(tmp_path):
+    problem, reference, _ = noisy_at(32, seed=3)
+    assert as_json(noisy_at(32, seed=3)[1]) == as_json(reference)
+    full = tmp_path / "full.jsonl"
+    assert as_json(calibrate(problem, NoisyShearDouble(seed=3), Journal(full))) == as_json(
+        reference)
+    lines = full.read_text().splitlines(keepends=True)
+    for k in range(1, len(lines), 5):
+        path = tmp_path / f"cut{k}.jsonl"
+        path.write_text("".join(lines[:k]))
+        resumed = calibrate(problem, NoisyShearDouble(seed=3), Journal(path))
+        assert as_json(resumed) == as_json(reference), k
+
+
 def test_journal_stores_the_extras_of_the_evaluation_result(tmp_path):
     journal = Journal(tmp_path / "j.jsonl")
     calibrate(make_problem(STARTS[0]), AnalyticShearDouble(), journal)
@@ -476,6 +616,8 @@ def test_invalid_problems_are_rejected():
         Parameter("friction_deg", 60.0, 10.0, 50.0)
     with pytest.raises(ValueError):
         make_problem(STARTS[0], method="simplex")
+    with pytest.raises(ValueError, match="width"):
+        make_problem(STARTS[0], width=-1)
 
 
 def test_plot_convergence_writes_png(tmp_path):

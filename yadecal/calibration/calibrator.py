@@ -13,11 +13,15 @@ uncertainties come from it.  Each iteration then decides, in this order:
   perturbation or another block of seeds); it is set aside only once its effect over its whole
   range is confidently below half a tolerance, never on one noisy pair;
 - once the Jacobian is known, and the remaining error is within the model's noise: more seeds
-  at the best point, or NOISE_FLOOR when the budget cannot buy the precision;
+  where the calibration will end (the model's step when it stays inside the trust region, its
+  first line compared like a step; else the best point), or NOISE_FLOOR when the budget cannot
+  buy the precision;
 - else a bounded trust-region Gauss-Newton step on the model's Jacobian of the parameters
   whose effect is known, in the same batch as the perturbations.
 
-The calibrator is deterministic, so with a journal a resumed run replays the same path.
+With a width (Problem.width, the tests one round runs at once) a round's free slots get the
+lines it would want next (widen).  The calibrator is deterministic for a given width, so with
+a journal a resumed run replays the same path.
 This module is the state machine; the evidence and the model (evidence), where
 lines go (moves), why it stops (diagnosis) and what it reports
 (outcome) live beside it, in this package.
@@ -29,6 +33,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from yadecal.calibration import widen
 from yadecal.calibration.diagnosis import NOISE_SIGMAS, blocked, within_noise
 from yadecal.calibration.evidence import (
     CalibrationError,
@@ -41,7 +46,14 @@ from yadecal.calibration.evidence import (
     quiet,
 )
 from yadecal.calibration.journal import Journal
-from yadecal.calibration.moves import NEGLIGIBLE, PERTURBATION, Planner, Stage, show
+from yadecal.calibration.moves import (
+    MAX_REPLICATES_PER_BATCH,
+    NEGLIGIBLE,
+    PERTURBATION,
+    Planner,
+    Stage,
+    show,
+)
 from yadecal.calibration.outcome import Outcome, Status, build_outcome
 from yadecal.calibration.problem import (
     COHESION_PARAMETERS,
@@ -62,6 +74,7 @@ __all__ = [
 
 TRUST_RADIUS = 0.5  # largest step of any scaled parameter
 MIN_TRUST_RADIUS = TRUST_RADIUS / 32  # steps below ~1.5 % of a range drown in the noise
+INSIDE = 1e-6  # a step shorter than the trust radius by this fraction was not held by it
 BLOCKING = 0.1  # when steps keep failing and the model's best gains less than this: blocked
 
 
@@ -124,12 +137,15 @@ class _Run:
         n = len(self.names)
         if self.evidence.left < (1 + n) * self.problem.tests_per_line:
             return self._budget("start", 1 + n)
-        rows = self._measure([LineRequest("start", self.best_point),
-                              *self.evidence.pilot_lines(self.best_point)])
+        first = [LineRequest("start", self.best_point),
+                 *self.evidence.pilot_lines(self.best_point)]
+        extra = widen.start_lines(self.planner, self.best_point)[:self.evidence.room(len(first))]
+        rows = self._measure(first + extra)
         _, sigmas, taus = self.evidence.primary()
         if len(taus) < 2 or len(set(sigmas)) < 2:
             raise CalibrationError(f"no failure line could be fitted at {self.best_point}")
         rows[0]["accepted"] = True
+        self._choose(rows[len(first):], extra)
         outcome = None
         while outcome is None:
             outcome = self._iterate()
@@ -151,7 +167,7 @@ class _Run:
         noisy = within_noise(self.target, stage.rows, off, estimate, se)
         if noisy and settled:
             wanted = {k: self.target.tolerance[k] / NOISE_SIGMAS for k in stage.rows if k in off}
-            return self._replicate_best(fit, wanted, noisy)
+            return self._replicate(fit, wanted, noisy, self._predicted(fit, known, estimate))
         if not (unmeasured or unresolved or known):
             return self._finish(
                 Status.BLOCKED,
@@ -172,7 +188,27 @@ class _Run:
             return self._blocked(fit, known, estimate)
         batch += self.planner.perturbations(self.best_point, unmeasured, estimate)
         batch += [self.planner.design(fit, stage, i, self.best_point) for i in unresolved]
-        return self._spend(self.evidence.numbered(batch))
+        return self._spend(self.evidence.numbered(batch + self._extras(fit, known, estimate,
+                                                                        step, noisy, batch)))
+
+    def _extras(self, fit, known, estimate, step, noisy, batch) -> list[LineRequest]:
+        """What the round's free slots get (widen): the lines around the step, also around
+        the step the noise kept out of this decision."""
+        room = self.evidence.room(len(batch))
+        if not room:
+            return []
+        stepped = step is not None
+        if not stepped and known and noisy:
+            step = self._step(fit, known, estimate)
+        if step is None:
+            return []
+        wanted = {k: self.target.tolerance[k] / NOISE_SIGMAS for k in self.stage.rows}
+        # what a decision there would send next: at most one batch of seeds
+        seeds = min(self.planner.lines_for_precision(fit, wanted, room),
+                    MAX_REPLICATES_PER_BATCH) - 1
+        ends = self._predicted(fit, known, estimate) == step
+        lines = widen.around_step(self.planner, fit, self.stage, step, seeds, ends)
+        return lines[int(stepped):][:room]
 
     def _finish_or_sharpen(self, fit: Model, estimate, se) -> Outcome | None:
         """Every value is within tolerance: converged if each is also known to within half
@@ -190,12 +226,20 @@ class _Run:
             f"{tolerance[k] / se[k]:.2g} standard errors ({se[k]:.3g} {units[k]}) wide"
             for k in unsure
         )
-        return self._replicate_best(fit, {k: tolerance[k] / NOISE_SIGMAS for k in unsure},
-                                    detail)
+        return self._replicate(fit, {k: tolerance[k] / NOISE_SIGMAS for k in unsure}, detail)
 
     def _step(self, fit, known, estimate, radius=None, useless=NEGLIGIBLE):
         return self.planner.step(fit, self.stage, known, estimate, self.best_point,
                                  radius or self.radius, useless)
+
+    def _predicted(self, fit, known, estimate) -> dict | None:
+        """Where the model puts the end of the calibration: its step, if that stays inside the
+        trust region (the model's own best is where it is trusted), else None."""
+        step = self._step(fit, known, estimate) if known else None
+        if step is None:
+            return None
+        reach = float(np.max(np.abs(self.evidence.scaled(step) - fit.center)))
+        return step if reach < self.radius * (1 - INSIDE) else None
 
     def _floor_or_none(self, fit, known, estimate) -> Outcome | None:
         """Steps have shrunk below MIN_TRUST_RADIUS: nothing to gain if the model's own best
@@ -222,7 +266,12 @@ class _Run:
         if affordable == 0:
             return self._budget(batch[0].kind, len(batch))
         batch = batch[:affordable]
-        rows = self._measure(batch)
+        self._choose(self._measure(batch), batch)
+        return None
+
+    def _choose(self, rows: list[dict], batch: list[LineRequest]) -> None:
+        """Continue from the best new point of a measured batch, if one beats the best point;
+        a step's trust radius grows when it is taken, else shrinks."""
         better = {}
         for row, line in zip(rows, batch, strict=True):
             if line.replicate == 0:
@@ -245,11 +294,13 @@ class _Run:
             else:
                 self.radius /= 2  # not to the step's length: a step of few parameters is short
                 self.log(f"step to {show(self.names, row['parameters'])} rejected")
-        return None
 
-    def _replicate_best(self, fit: Model, wanted: dict[int, float], detail) -> Outcome | None:
-        """Buy precision at the best point with new seeds, if the budget can buy enough of it:
-        the standard error of each value k in `wanted` must fall to wanted[k]."""
+    def _replicate(self, fit: Model, wanted: dict[int, float], detail,
+                   predicted: dict | None = None) -> Outcome | None:
+        """Buy precision with new seeds, if the budget can buy enough of it: the standard error
+        of each value k in `wanted` must fall to wanted[k].  The lines go to the `predicted`
+        point when there is one (a step whose first line is compared like one), since that is
+        where the calibration will end; else to the best point."""
         count, needed = self.planner.replicates(fit, wanted)
         if count == 0:
             return self._finish(
@@ -258,6 +309,10 @@ class _Run:
                 f"{needed * self.problem.tests_per_line} more shear tests, more than the "
                 f"{self.evidence.left} left of max_simulations",
             )
+        if predicted is not None:
+            self.log(f"{detail}: {count} line(s) of seeds at the model's predicted point "
+                     f"{show(self.names, predicted)}")
+            return self._spend(self.evidence.numbered([LineRequest("step", predicted)] * count))
         self.log(f"{detail}: {count} more line(s) of new seeds at the best point")
         start = max(self.evidence.next_replicate(self.best_point), 1)
         return self._spend([
