@@ -334,6 +334,9 @@ class ParameterRange:
 class CalibrationSection:
     method: str = _key(_Choice(("staged", "joint")), "staged")
     max_simulations: int = _key(_Number(1, 10 * MAX_TESTS, integer=True), 300)
+    # Shear tests a round runs at once (a cluster's slots): free slots get the lines the
+    # calibration would want next; 0 = the lines of one decision per round.
+    width: int = _key(_Number(0, 10 * MAX_TESTS, integer=True), 0)
     parameters: tuple[ParameterRange, ...] = _key(_ParameterTables())
 
 

@@ -138,6 +138,7 @@ def problem_of(config: Config) -> Problem:
             ),
         ),
         method=calibration.method,
+        width=calibration.width,
         max_simulations=calibration.max_simulations,
         tests_per_line=len(config.shear.normal_stresses) * config.shear.repeats,
         strength=target.strength,
