@@ -1,0 +1,49 @@
+"""The layering docs/architecture.md draws, enforced from the imports: no module imports a
+layer above its own, and calibration and campaign, side by side, do not import each other."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parent.parent / "yadecal"
+# Lowest first; a module may import its own layer and every layer below it.
+LAYERS = {"base": 0, "sim": 1, "line": 2, "calibration": 3, "campaign": 3, "cli": 4}
+
+
+def layer_of(module: str) -> str:
+    """yadecal.sim.runner -> sim; yadecal.cli -> cli; yadecal.config -> base."""
+    name = module.split(".")[1]
+    return name if name in LAYERS else "base"
+
+
+def imports(path: Path) -> list[str]:
+    """The yadecal modules a file imports, at any depth (lazy imports inside functions too)."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.append(node.module)
+        elif isinstance(node, ast.Import):
+            found += [alias.name for alias in node.names]
+    return [name for name in found if name.split(".")[0] == "yadecal" and "." in name]
+
+
+MODULES = sorted(p for p in PACKAGE.rglob("*.py") if "templates" not in p.parts)
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_no_import_runs_up_a_layer(path):
+    module = ".".join(("yadecal", *path.relative_to(PACKAGE).with_suffix("").parts))
+    own = "cli" if path.name == "__main__.py" else layer_of(module)  # the entry point is on top
+    for name in imports(path):
+        other = layer_of(name)
+        if other == own:
+            continue
+        assert LAYERS[other] < LAYERS[own], f"{module} imports {name}: {other} is not below {own}"
+
+
+def test_the_layers_cover_every_subpackage():
+    subpackages = {p.name for p in PACKAGE.iterdir() if (p / "__init__.py").exists()}
+    assert subpackages - {"templates"} <= set(LAYERS)
