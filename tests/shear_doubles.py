@@ -1,4 +1,4 @@
-"""TEST DOUBLE of a YADE failure-line evaluation as noisy as the measured one (design.md 6).
+"""TEST DOUBLE of a YADE failure-line evaluation as noisy as the measured one.
 
 Measured on a 600-sphere box: the standard error of phi of an 8-test line is 1.75 deg;
 dphi/dfriction is 0.56 below 26 deg and 0.25 above (it saturates); bond cohesion raises c
@@ -21,7 +21,7 @@ from yadecal.line.fitting import fit_failure_line
 
 STRESSES = (10e3, 20e3, 30e3, 40e3)
 NOISE_REL = 0.05  # sd of one test's tau / sigma: SE(phi) of an 8-test line about 1.75 deg
-RESIDUAL_NOISE = 1.4  # the residual line is noisier (design.md 6: about twice the tests)
+RESIDUAL_NOISE = 1.4  # the residual line is noisier (measured: about twice the tests)
 TRUTH = {"friction_deg": 20.0, "cohesion": 6e4}
 BOUNDS = {"friction_deg": (5.0, 45.0), "cohesion": (0.0, 1e6)}
 STARTS = (  # 8 deg and a factor 3 away, on all four sides

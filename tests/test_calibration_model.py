@@ -312,7 +312,7 @@ def test_plan_from_a_pilot_sizes_the_tests_from_the_measured_noise():
     assert plan.pilot_tests == 16
     noise = list(plan.noise_pa.values())
     assert noise[0] < noise[-1]  # 0.05 sigma: quiet at 10 kPa, loud at 40 kPa
-    # SE(phi) of an 8-test line is about 1.75 deg (design.md 6) and c needs the most tests
+    # SE(phi) of an 8-test line is about 1.75 deg (measured) and c needs the most tests
     assert 0.8 < plan.line_se[0] < 3.0
     assert 100 < plan.tests_for_tolerance < 600 and not plan.warnings
     lines = plan.describe(problem)

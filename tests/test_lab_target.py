@@ -291,7 +291,7 @@ def test_jenike_s_flowability_classes(ffc, name):
 
 @pytest.mark.parametrize("c", [1e-12, -1e-12, 0.0])
 def test_a_cohesionless_locus_is_free_flowing_whatever_the_sign_of_its_rounding(c):
-    """design.md 7: ffc was inf or 1e16 depending on the sign of c's rounding noise."""
+    """Measured: ffc was inf or 1e16 depending on the sign of c's rounding noise."""
     levels = np.array(LEVELS)
     seeds = [SeedLocus(10e3, 6.2e3, LEVELS, tuple(np.tan(np.radians(30)) * levels + c))] * 2
     locus = evaluate_yield_locus(seeds)

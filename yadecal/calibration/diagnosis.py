@@ -64,9 +64,10 @@ def blocked(target: Target, parameters: tuple[Parameter, ...], rows, active, jac
     )
 
 
-# The material parameters that move a target value, in the order to try them (design.md
-# section 6): past about 30 deg particle friction barely moves phi, rolling resistance does;
-# bonds give cohesion. The residual line, its bonds broken, answers to the same ones.
+# The material parameters that move a target value, in the order to try them (measured, see
+# benchmarks/README.md): past about 30 deg particle friction barely moves phi, rolling
+# resistance does; bonds give cohesion. The residual line, its bonds broken, answers to the
+# same ones.
 MOVERS = {
     ("phi", "more"): ("rolling_eta", "friction_deg"),
     ("phi", "less"): ("friction_deg",),
