@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -94,3 +96,23 @@ def test_shared_preparation_matches_own_preparation(line, tmp_path):
     # The repeat-to-repeat spread of this scene is several kPa; same-seed preparations
     # start from identical spheres, so they must agree far more closely than that.
     assert (difference < 0.02 * shared["peak_shear_stress_pa"]).all(), difference
+
+
+def documented_keys() -> set[str]:
+    text = (Path(__file__).resolve().parent.parent / "docs" / "outputs.md").read_text()
+    return set(re.findall(r"`([A-Za-z_0-9.]+)`", text))
+
+
+def test_every_output_key_of_a_real_line_is_in_docs_outputs_md(line):
+    """docs/outputs.md cannot drift from what a run writes: every key of a real test's
+    result.json and of the line's failure_line.json is named there."""
+    out, _ = line
+    documented = documented_keys()
+    result = json.loads(next(out.glob("runs/tests/*/result.json")).read_text())
+    summary = json.loads((out / "failure_line.json").read_text())
+    keys = set(result) | set(summary) | {key for value in summary.values()
+                                         if isinstance(value, dict) and "phi_deg" in value
+                                         for key in value}
+    missing = sorted(key for key in keys if key not in documented
+                     and not key.startswith(("material.", "walls.")))
+    assert not missing, f"keys of a real run that docs/outputs.md does not name: {missing}"
