@@ -321,6 +321,11 @@ def test_plan_from_a_pilot_sizes_the_tests_from_the_measured_noise():
     warned = make_plan(tight, pilot_of(NoisyShearDouble(seed=1), tight), jobs=2)
     assert warned.warnings and "max_simulations = 100" in warned.warnings[0]
     assert "nan" not in " ".join(warned.describe(tight))
+    assert not any("calibration.width" in line for line in lines)  # no width, no rounds
+    wide = dataclasses.replace(problem, width=64)
+    rounds = math.ceil(plan.expected_tests / 64)
+    assert f"at calibration.width = 64: at least {rounds} rounds" in " ".join(
+        plan.describe(wide))
 
 
 @pytest.mark.parametrize("method", ["joint", "staged"])

@@ -60,8 +60,20 @@ class Plan:
                 f"{self.jobs} parallel jobs" if math.isfinite(self.seconds_per_test)
                 else "wall time unknown (the pilot's tests carry no times)"
             ),
+            *self._at_width(problem),
             *(f"warning: {warning}" for warning in self.warnings),
         ]
+
+    def _at_width(self, problem: Problem) -> list[str]:
+        """With calibration.width, rounds instead of jobs: a lower bound, each round about one
+        test's time when the executor has that many slots (wider rounds spend more tests)."""
+        if not problem.width:
+            return []
+        rounds = math.ceil(self.expected_tests / problem.width)
+        time = (f", about {duration(rounds * self.seconds_per_test)} with "
+                f"{problem.width} slots" if math.isfinite(self.seconds_per_test) else "")
+        return [f"at calibration.width = {problem.width}: at least {rounds} rounds{time}; "
+                "wide rounds add lines, so expect more tests than above"]
 
 
 def duration(seconds: float) -> str:
