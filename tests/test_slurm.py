@@ -111,8 +111,10 @@ def test_a_cancelled_worker_job_is_replaced_and_the_line_is_the_local_one(slurm,
     victim = wait_for(lambda: job_running_yade(out), "a worker job to run YADE")
     status = yadecal("status", out)
     assert status.returncode == 0, status.stderr
-    assert re.search(r"^worker jobs \(slurm, named yadecal-\w+\): 2 running, 0 queued \(",
-                     status.stdout, re.M), status.stdout
+    counted = re.search(r"^worker jobs \(slurm, named yadecal-\w+\): (\d) running, (\d) queued \(",
+                        status.stdout, re.M)
+    assert counted and int(counted[1]) >= 1 and int(counted[1]) + int(counted[2]) == 2, (
+        status.stdout)  # the second job may still be starting
     slurm.run("scancel", victim)
     code, stdout, stderr = finish(process)
     assert code == 0, stderr
