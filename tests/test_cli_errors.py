@@ -21,6 +21,8 @@ from click.testing import CliRunner
 from tests.conftest import ROOT, TINY, tiny_data, write_toml
 from tests.conftest import yadecal as run_yadecal
 from yadecal.cli import main
+from yadecal.cli.common import InputError
+from yadecal.config import ConfigError
 from yadecal.sim.store import file_lock
 
 # The package exports the commands under the submodules' names, so import the modules by path.
@@ -511,3 +513,27 @@ def test_jobs_with_a_dask_scheduler_address_is_refused(command, tmp_path, fake_e
     result = invoke(command, path, "--jobs", "2", "--out", out)
     line = assert_input_error(result, "--jobs", out)
     assert f"executor.address in {path}" in line
+
+
+def test_every_error_that_is_a_mistake_in_the_input_is_a_yadecal_error():
+    from yadecal.calibration.journal import JournalMismatch
+    from yadecal.errors import YadecalError
+    from yadecal.sim.dask_executor import NodeCheckFailed, SubmissionError
+
+    for error in (ConfigError, InputError, JournalMismatch, SubmissionError, NodeCheckFailed):
+        assert issubclass(error, YadecalError), error
+
+
+def test_a_yadecal_error_from_any_layer_is_one_line_and_exit_2(tmp_path, monkeypatch):
+    from yadecal.errors import YadecalError
+
+    status_module = importlib.import_module("yadecal.cli.status")
+
+    def survey(directory):
+        raise YadecalError(f"{directory}: runs: a made-up mistake; fix it")
+
+    monkeypatch.setattr(status_module, "survey", survey)
+    (tmp_path / "runs").mkdir()
+    result = CliRunner().invoke(main, ["status", str(tmp_path)])
+    assert result.exit_code == 2, result.output
+    assert result.output == f"Error: {tmp_path}: runs: a made-up mistake; fix it\n"

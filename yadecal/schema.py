@@ -21,10 +21,12 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import MISSING, dataclass, field, fields
 
+from yadecal.errors import YadecalError
+
 MAX_DIGITS = 100_000  # longest integer read (to name its key); reading is quadratic in digits
 
 
-class ConfigError(Exception):
+class ConfigError(YadecalError):
     """One mistake in an input file: names the file, the dotted key and what is expected."""
 
     def __init__(self, source: str, key: str, message: str):

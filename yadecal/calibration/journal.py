@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from yadecal.errors import YadecalError
+
 
 def _point_key(point: dict[str, float]) -> tuple[tuple[str, float], ...]:
     """Float-exact key: a deterministic replay reproduces the very same floats."""
@@ -62,7 +64,7 @@ def _differences(journaled: dict, current: dict) -> list[str]:
     return found
 
 
-class JournalMismatch(Exception):
+class JournalMismatch(YadecalError):
     """The journal was made by another config: its records would answer another question."""
 
 

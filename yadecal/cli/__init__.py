@@ -13,6 +13,7 @@ from yadecal.cli.sensitivity import sensitivity
 from yadecal.cli.shear import shear
 from yadecal.cli.status import status
 from yadecal.config import printable
+from yadecal.errors import YadecalError
 
 INTERRUPTED_EXIT = 130  # 128 + SIGINT, what shells report for a command stopped by Ctrl-C
 
@@ -33,6 +34,8 @@ class _Commands(click.Group):
         except click.ClickException as err:
             err.message = printable(err.message)
             raise
+        except YadecalError as err:  # a mistake in the input, whichever layer found it
+            raise InputError(printable(str(err))) from None
         except KeyboardInterrupt:
             click.echo(
                 "\ninterrupted: finished tests are kept; run the same command again to go on",

@@ -16,6 +16,7 @@ import click
 
 from yadecal.calibration.lab_target import ResolvedTarget, resolve_target
 from yadecal.config import MAX_JOBS, MAX_SEED, Config, ConfigError, ExecutorSection, load_config
+from yadecal.errors import YadecalError
 from yadecal.sim.dask_executor import (
     BackendError,
     JobSetup,
@@ -28,7 +29,7 @@ from yadecal.sim.executors import Executor
 from yadecal.sim.store import file_lock
 
 
-class InputError(click.ClickException):
+class InputError(click.ClickException, YadecalError):
     """A mistake in the input: one line, exit status 2, nothing written."""
 
     exit_code = 2

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from yadecal.config import ExecutorSection, JobqueueSection
+from yadecal.errors import YadecalError
 from yadecal.scheduler_values import (
     WORKER_LIFETIME_SHARE,
     WORKER_LIFETIME_STAGGER,
@@ -202,7 +203,7 @@ def _remove_empty(directory: Path | None) -> None:
         directory.rmdir()
 
 
-class SubmissionError(BackendError):
+class SubmissionError(BackendError, YadecalError):
     """The batch system refused a worker job: the settings are wrong for this queue."""
 
 
