@@ -1,6 +1,7 @@
 """How far a lab sheet's own scatter lets a calibration pin each parameter, whatever the
 number of simulations: the target's covariance carried through the calibrated model's
-slopes (an exact model, so this is the narrowest interval any calibration could give).
+slopes (an exact model at those slopes; their own error, not in calibration.json, is left
+out, and a steeper true slope would narrow the interval).
 
     python3 -m benchmarks.lab_limit CONFIG CALIBRATION_JSON
 

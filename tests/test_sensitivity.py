@@ -10,6 +10,7 @@ import pytest
 
 from yadecal.calibration.evidence import Measurement
 from yadecal.calibration.problem import Parameter, Problem, Target
+from yadecal.calibration.reach import BoundLine
 from yadecal.calibration.sensitivity import study
 
 STRESSES = (10e3, 20e3, 30e3, 40e3)
@@ -37,7 +38,8 @@ def double_line(point: dict, seed: int, noise_pa: float = 150.0) -> Measurement:
 def run_study(noise_pa: float = 150.0):
     start = {p.name: p.start for p in PARAMETERS}
     pilot = [double_line(start, seed, noise_pa) for seed in (1, 2)]
-    bounds = [(p.name, side, double_line(start | {p.name: getattr(p, side)}, 10 + k, noise_pa))
+    bounds = [BoundLine(p, side, double_line(start | {p.name: getattr(p, side)}, 10 + k,
+                                             noise_pa))
               for k, (p, side) in enumerate((p, side) for p in PARAMETERS
                                             for side in ("min", "max"))]
     return study(PROBLEM, pilot, bounds)

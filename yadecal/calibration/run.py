@@ -233,8 +233,9 @@ def run_pilot(config: Config, out: Path, executor: Executor, jobs: int, log) -> 
 
 def bound_lines_cost(config: Config, plan: Plan) -> str:
     """What the lines at the bounds cost, for the line announcing them."""
-    bounds = bound_points(problem_of(config))
-    tests = len(bounds) * problem_of(config).tests_per_line
+    problem = problem_of(config)
+    bounds = bound_points(problem)
+    tests = len(bounds) * problem.tests_per_line
     cost = (f", about {duration(tests * plan.seconds_per_test / plan.jobs)} at {plan.jobs} "
             "parallel jobs" if math.isfinite(plan.seconds_per_test) else "")
     return f"{len(bounds)} lines ({tests} shear tests) at the bounds of the parameters{cost}"
@@ -272,8 +273,7 @@ def run_reach(config: Config, out: Path, executor: Executor, plan: Plan, log, an
 def run_sensitivity(config: Config, out: Path, executor: Executor, log) -> Sensitivity:
     """The sensitivity study on the plan's lines: sensitivity.json and sensitivity.png."""
     problem, pilot, bounds = _bound_lines(config, out, executor, log)
-    result = study(problem, pilot, [(line.parameter.name, line.side, line.measurement)
-                                    for line in bounds])
+    result = study(problem, pilot, bounds)
     write_json_atomic(out / "sensitivity.json", json_safe(result.to_dict()))
     plot_sensitivity(result, out / "sensitivity.png")
     return result

@@ -23,6 +23,7 @@ import numpy as np
 
 from yadecal.calibration.evidence import Measurement
 from yadecal.calibration.problem import Problem
+from yadecal.calibration.reach import BoundLine
 from yadecal.line.fitting import FitError, LineFit, fit_failure_line
 
 SIGNIFICANT = 2.0  # standard errors: an effect beyond this is measured
@@ -147,29 +148,30 @@ def _line(measurements: list[Measurement], strength: str) -> _Line | None:
     return _Line(fit, sigma, float(np.sum((tau - fit.predict(sigma)) ** 2)))
 
 
-def study(problem: Problem, pilot: list[Measurement],
-          bounds: list[tuple[str, str, Measurement]]) -> Sensitivity:
-    """Effects of every parameter on every value the lines measure. `bounds` holds
-    (parameter name, "min" or "max", line) for each bound that differs from the start; a
-    bound at the start takes the pilot's lines."""
-    strengths = [s for s in VALUES if _line(pilot, s) is not None]
+def study(problem: Problem, pilot: list[Measurement], bounds: list[BoundLine]) -> Sensitivity:
+    """Effects of every parameter on every value the lines measure. `bounds` holds a line for
+    each bound that differs from the start; a bound at the start takes the pilot's lines.
+    Each line (the pilot's pooled) is fitted once per strength."""
+    groups = {("start",): pilot} | {(line.parameter.name, line.side): [line.measurement]
+                                    for line in bounds}
+    fitted = {strength: {key: _line(group, strength) for key, group in groups.items()}
+              for strength in VALUES}
+    strengths = [s for s in VALUES if fitted[s][("start",)] is not None]
     values = tuple(name for s in strengths for name in VALUES[s])
     units = tuple(unit for _ in strengths for unit in ("deg", "Pa"))
-    groups = [pilot] + [[m] for _, _, m in bounds]
     noise = {}
     for strength in strengths:
-        fitted = [line for g in groups if (line := _line(g, strength)) is not None]
-        dof = sum(line.dof for line in fitted)
-        noise[strength] = math.sqrt(sum(line.squares for line in fitted) / dof) if dof else (
-            math.nan)
+        lines = [line for line in fitted[strength].values() if line is not None]
+        dof = sum(line.dof for line in lines)
+        noise[strength] = (math.sqrt(sum(line.squares for line in lines) / dof) if dof
+                           else math.nan)
     tolerance = dict(zip(problem.target.names, problem.target.tolerance, strict=True))
     effects: dict[str, dict[str, Effect]] = {}
     for parameter in problem.parameters:
-        ends = {"min": pilot, "max": pilot}
-        ends |= {side: [m] for name, side, m in bounds if name == parameter.name}
         by_value = {}
         for strength in strengths:
-            low, high = _line(ends["min"], strength), _line(ends["max"], strength)
+            low, high = (fitted[strength].get((parameter.name, side), fitted[strength][("start",)])
+                         for side in ("min", "max"))
             for index, name in enumerate(VALUES[strength]):
                 if low is None or high is None:
                     by_value[name] = Effect(math.nan, math.nan, None)
@@ -180,6 +182,6 @@ def study(problem: Problem, pilot: list[Measurement],
                 by_value[name] = Effect(b - a, math.hypot(a_se, b_se),
                                         (b - a) / tol if tol else None)
         effects[parameter.name] = by_value
-    tests = sum(m.n_tests for g in groups for m in g)
+    tests = sum(m.n_tests for group in groups.values() for m in group)
     return Sensitivity(tuple(p.name for p in problem.parameters), values, units, effects,
                        noise, len(pilot) + len(bounds), tests)
