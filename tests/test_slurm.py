@@ -131,18 +131,22 @@ def test_a_cancelled_worker_job_is_replaced_and_the_line_is_the_local_one(slurm,
 
 def test_worker_jobs_past_their_walltime_are_replaced_and_the_command_finishes(slurm,
                                                                                tmp_path):
-    """A two-minute walltime: workers retire at 96 s (+/- 6 s) and new jobs take over; 9
-    tests of about 25 s each on 2 workers need more than one job each."""
+    """A 75 s walltime: workers retire at 60 s (+/- 4 s) and new jobs take over. 12 tests of
+    15-25 s each on 2 workers keep each worker busy past its life even on an idle machine
+    (9 tests once fitted into two lives there)."""
     before = job_ids(slurm)
     out = tmp_path / "out"
-    done = yadecal("shear", slurm_config(tmp_path / "short.toml", walltime="00:02:00",
-                                         timeout_s=90.0, repeats=3), "--out", out)
+    done = yadecal("shear", slurm_config(tmp_path / "short.toml", walltime="00:01:15",
+                                         timeout_s=60.0, repeats=4), "--out", out)
     assert done.returncode == 0, done.stderr
     # A test finished on a retiring worker, but not yet handed back, runs again and finds
     # itself in the store: reused, not stored twice.
-    assert re.search(r"^9 tests: \d run, \d reused, 0 failed$", done.stdout, re.M), done.stdout
-    assert len(stored_tests(out)) == 9
-    assert len(job_ids(slurm) - before) > 2, "no worker job was replaced"
+    assert re.search(r"^12 tests: \d+ run, \d+ reused, 0 failed$", done.stdout, re.M), done.stdout
+    results = stored_tests(out)
+    assert len(results) == 12
+    busy_s = sum(json.loads(path.read_text())["wall_time_s"] for path in results) / 2
+    used = job_ids(slurm) - before
+    assert len(used) > 2, f"no worker job was replaced ({busy_s:.0f} s of YADE per worker)"
 
 
 def calibration_config(path: Path, executor: dict | None) -> Path:
