@@ -253,15 +253,20 @@ class Table:
     cls: type
 
     def describe(self) -> str:
-        return f"a [{self.cls.__name__}] table"
+        return "a table"
 
     def __call__(self, value: object, key: str):
         return read_section(self.cls, value, key)
 
 
-def key(check, default=MISSING):
-    """Declare a TOML key as a dataclass field: required unless a default is given."""
-    return field(default=default, metadata={"check": check})
+def key(check, default=MISSING, *, doc: str | None = None, unit: str | None = None,
+        default_doc: str | None = None):
+    """Declare a TOML key as a dataclass field: required unless a default is given. `doc`
+    (what the key means), `unit` and `default_doc` (a default that is no literal, such as
+    another key's value) sit beside the check so a reference built from the fields
+    (yadecal.config_doc) cannot drift from the code."""
+    metadata = {"check": check, "doc": doc, "unit": unit, "default_doc": default_doc}
+    return field(default=default, metadata=metadata)
 
 
 def read_section(cls, table: object, key: str, **fixed):
