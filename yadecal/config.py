@@ -52,6 +52,13 @@ class _ParameterTables:
     def describe(self) -> str:
         return "at least one [calibration.parameters.NAME] table with start, min, max"
 
+    each = "NAME"  # the docs name each table's keys calibration.parameters.NAME.KEY
+
+    @property
+    def cls(self) -> type:
+        """The dataclass each table is read into (the docs list its keys)."""
+        return ParameterRange
+
     def __call__(self, value: object, key: str) -> tuple["ParameterRange", ...]:
         if not isinstance(value, dict) or not value:
             raise _Invalid(key, f"expected {self.describe()}, got {_found(value)}")
@@ -75,20 +82,29 @@ _LENGTH = _Number(1e-6, 10)  # m: from a micron to a room; sizes beyond are unit
 
 @dataclass(frozen=True, kw_only=True)
 class YadeSection:
-    executable: str = _key(_Text(), "yade")
-    threads: int = _key(_Number(1, 1024, integer=True), 1)
-    timeout_s: float = _key(_Number(0, 1e7, lo_open=True), 1800.0)  # 1e7 s: four months
-    # YADE's own timing of every engine, per phase, in result.json phases.engine_s
-    engine_timings: bool = _key(_Flag(), False)
+    executable: str = _key(_Text(), "yade", doc="YADE launcher to use (its interpreter and "
+                           "modules are taken from it)")
+    threads: int = _key(_Number(1, 1024, integer=True), 1,
+                        doc="OpenMP threads per YADE process")
+    timeout_s: float = _key(_Number(0, 1e7, lo_open=True), 1800.0,  # 1e7 s: four months
+                            doc="wall-time limit of one YADE process", unit="s")
+    engine_timings: bool = _key(
+        _Flag(), False,
+        doc="record YADE's time per engine and phase (settle, consolidate, shear) in "
+            "result.json `phases.engine_s`, s; what is left of a phase's wall time is the "
+            "script's Python")
 
 
 @dataclass(frozen=True, kw_only=True)
 class BoxSection:
-    """Inner size of the shear box (m); height spans both halves, the shear plane is at half."""
+    """Inner size of the shear box."""
 
-    length: float = _key(_LENGTH)
-    width: float = _key(_LENGTH)
-    height: float = _key(_LENGTH)
+    length: float = _key(_LENGTH, doc="inner size of the box in the shear direction (x)",
+                         unit="m")
+    width: float = _key(_LENGTH, doc="inner size of the box across the shear direction (y)",
+                        unit="m")
+    height: float = _key(_LENGTH, doc="height of both halves together; the shear plane is at "
+                         "half of it", unit="m")
 
 
 @dataclass(frozen=True)
@@ -99,7 +115,8 @@ class _SieveColumn:
     item: _Number
 
     def describe(self) -> str:
-        return f"an array of at most {_MAX_SIEVE_ROWS} numbers, one per sieve"
+        return (f"an array of at most {_MAX_SIEVE_ROWS} numbers, one per sieve, each "
+                f"{self.item.describe()}")
 
     def __call__(self, value: object, key: str) -> tuple[float, ...]:
         if not isinstance(value, list) or len(value) > _MAX_SIEVE_ROWS:
@@ -120,17 +137,28 @@ class ParticlesSection:
     lab's sieve table (psd_sizes_m with psd_passing, or psd_file), every size times
     size_scale (coarse graining)."""
 
-    count: int = _key(_Number(1, 10**7, integer=True))  # 10 million spheres: ~20 GB in YADE
-    radius: float | None = _key(_LENGTH, None)  # mean radius (m)
-    radius_rel_fuzz: float | None = _key(_FRACTION, None)  # with radius: 0.3 unless given
-    density: float = _key(_POSITIVE)  # kg/m3
-    # sieve sizes (diameters, m, increasing) and the cumulative mass fraction passing each
-    psd_sizes_m: tuple[float, ...] | None = _key(_SieveColumn(_SIEVE_SIZE), None)
-    psd_passing: tuple[float, ...] | None = _key(_SieveColumn(_SIEVE_PASSING), None)
-    # or a CSV with the columns size_m,passing, relative to the config; once read, the table
-    # is in psd_sizes_m and psd_passing and this is None (psd_source says which file it was)
-    psd_file: str | None = _key(_Text(), None)
-    size_scale: float = _key(_Number(1, 1000), 1.0)  # multiplies every size (coarse graining)
+    count: int = _key(_Number(1, 10**7, integer=True),  # 10 million spheres: ~20 GB in YADE
+                      doc=f"number of spheres; must fill {_MIN_FILL:.0%}-{_MAX_FILL:.0%} of "
+                          "the box volume")
+    radius: float | None = _key(_LENGTH, None, doc="mean radius", unit="m",
+                                default_doc="required, unless a sieve table")
+    radius_rel_fuzz: float | None = _key(
+        _FRACTION, None, default_doc=f"`{DEFAULT_RADIUS_REL_FUZZ:g}` with `radius`",
+        doc="radii uniform in radius x (1 +/- fuzz); refused with a sieve table")
+    density: float = _key(_POSITIVE, doc="density of the particles' solid", unit="kg/m3")
+    psd_sizes_m: tuple[float, ...] | None = _key(
+        _SieveColumn(_SIEVE_SIZE), None, unit="m",
+        doc="the lab's sieve table instead of `radius`: its sieve sizes (diameters, "
+            "increasing), given with `psd_passing`; see [docs/psd.md](psd.md)")
+    psd_passing: tuple[float, ...] | None = _key(
+        _SieveColumn(_SIEVE_PASSING), None,
+        doc="the sieve table's cumulative mass fraction passing each of `psd_sizes_m`")
+    # Once read, the table is in psd_sizes_m and psd_passing and this is None (psd_source
+    # says which file it was).
+    psd_file: str | None = _key(_Text(), None, doc="or the sieve table as a CSV file with the "
+                                "columns size_m,passing, relative to the config")
+    size_scale: float = _key(_Number(1, 1000), 1.0, doc="coarse-graining factor on every size "
+                             "(radius or sieve table)")
     psd_source: str | None = None  # not a key: the psd_file the table was read from
 
     def sieve_table(self) -> SieveTable | None:
@@ -178,23 +206,37 @@ class ParticlesSection:
 class MaterialSection:
     """Contact micro-parameters, the quantities calibration adjusts."""
 
-    young: float = _key(_POSITIVE)  # contact modulus (Pa)
-    poisson: float = _key(_UNIT, 0.3)  # ks/kn, not the bulk Poisson ratio
-    friction_deg: float = _key(_ANGLE)
-    normal_cohesion: float = _key(_NON_NEGATIVE, 0.0)  # Pa
-    shear_cohesion: float = _key(_NON_NEGATIVE, 0.0)  # Pa
-    rolling_eta: float = _key(_NON_NEGATIVE, 0.0)  # 0 = no rolling resistance
-    rolling_stiffness: float = _key(_POSITIVE, 2.0)  # YADE alphaKr
+    young: float = _key(_POSITIVE, unit="Pa",
+                        doc="contact modulus (kn = E r for two equal spheres)")
+    poisson: float = _key(_UNIT, 0.3, doc="ks / kn, not the bulk Poisson ratio")
+    friction_deg: float = _key(_ANGLE, doc="particle-particle friction angle", unit="deg")
+    normal_cohesion: float = _key(_NON_NEGATIVE, 0.0, unit="Pa",
+                                  doc="normal bond strength as a stress (force = value x "
+                                      "min(r1, r2)^2); 0 = no bonds")
+    shear_cohesion: float = _key(_NON_NEGATIVE, 0.0, unit="Pa",
+                                 doc="shear bond strength as a stress (force as for "
+                                     "`normal_cohesion`); 0 = no bonds")
+    rolling_eta: float = _key(_NON_NEGATIVE, 0.0,
+                              doc="rolling resistance coefficient (YADE etaRoll); 0 = none")
+    rolling_stiffness: float = _key(_POSITIVE, 2.0,
+                                    doc="rolling stiffness coefficient (YADE alphaKr)")
 
 
 @dataclass(frozen=True, kw_only=True)
 class WallsSection:
-    """Particle-wall friction (degrees): friction_deg for every wall, unless overridden."""
+    """Particle-wall friction: friction_deg for every wall, unless overridden (None)."""
 
-    friction_deg: float = _key(_ANGLE, 0.0)
-    lid_friction_deg: float | None = _key(_ANGLE, None)  # None = friction_deg
-    floor_friction_deg: float | None = _key(_ANGLE, None)
-    side_friction_deg: float | None = _key(_ANGLE, None)  # end walls, side walls, lips
+    friction_deg: float = _key(_ANGLE, 0.0, unit="deg",
+                               doc="particle-wall friction angle of every wall (the wall's "
+                                   "value is used, not the smaller of particle and wall)")
+    lid_friction_deg: float | None = _key(
+        _ANGLE, None, unit="deg", default_doc="`walls.friction_deg`",
+        doc="the lid's friction (a grooved lid: set it above the particle friction)")
+    floor_friction_deg: float | None = _key(_ANGLE, None, unit="deg", doc="the floor's friction",
+                                            default_doc="`walls.friction_deg`")
+    side_friction_deg: float | None = _key(_ANGLE, None, unit="deg",
+                                           doc="friction of end walls, side walls and lips",
+                                           default_doc="`walls.friction_deg`")
 
     def friction(self, wall: str) -> float:
         """The friction angle of the "lid", "floor" or "side" walls, degrees."""
@@ -202,50 +244,85 @@ class WallsSection:
         return self.friction_deg if value is None else value
 
 
+_DROP_TRAVEL_SHARE = 0.15  # of the displacement: stop_after_peak's default travel past the peak
+_PRESHEAR_WINDOWS = 5.0  # the default steadiness window: the longest pre-shear / this
+
+
 @dataclass(frozen=True, kw_only=True)
 class ShearSection:
-    normal_stresses: tuple[float, ...] = _key(_NumberList(_POSITIVE, MAX_TESTS))  # Pa
-    repeats: int = _key(_Number(1, 1000, integer=True), 1)
-    seed: int = _key(_Number(0, MAX_SEED, integer=True), 1)
-    velocity: float = _key(_POSITIVE)  # m/s
-    displacement: float = _key(_POSITIVE)  # m of travel
-    damping: float = _key(_FRACTION, 0.2)
-    timestep_safety: float = _key(_UNIT, 0.5)
-    log_points: int = _key(_Number(10, 100_000, integer=True), 100)
-    # Friction while the sample is poured and settled; None = material.friction_deg. Fixed,
-    # every friction value starts from the same poured packings.
-    preparation_friction_deg: float | None = _key(_ANGLE, None)
-    # Consolidate at preparation_friction_deg too and switch to the test's friction only to
-    # shear: every friction value continues one consolidated state (it saves consolidations;
-    # the paired differences are no less noisy, benchmarks/common_consolidation.py).
-    consolidate_at_preparation_friction: bool = _key(_Flag(), False)
-    # Consolidation ends when YADE's unbalanced force is below this (and the stress is held).
-    consolidation_unbalanced: float = _key(_Number(0, 1, lo_open=True, hi_open=True), 0.02)
-    # Tests that differ only in cohesion continue from one saved consolidated state (bonds
-    # form after consolidation); false: every test consolidates its own.
-    reuse_consolidation: bool = _key(_Flag(), True)
-    # End each shear once the shear force has stayed below (1 - peak_drop) of its maximum for
-    # peak_drop_travel (m; default 15% of the displacement): a peak target needs no more.
-    stop_after_peak: bool = _key(_Flag(), False)
-    peak_drop: float = _key(_Number(0, 1, lo_open=True, hi_open=True), 0.2)
-    peak_drop_travel: float | None = _key(_POSITIVE, None)
-    # "direct": every test consolidates at its own normal stress and shears. "jenike" (ASTM
-    # D6128): consolidate and pre-shear at preshear_normal_stress (Pa) until the shear stress
-    # is steady, once per seed; every test lowers that state to its normal stress and shears
-    # it to failure; the points form a yield locus (yield_locus.json).
-    procedure: str = _key(_Choice(("direct", "jenike")), "direct")
-    preshear_normal_stress: float | None = _key(_POSITIVE, None)
-    # The pre-shear is steady when the mean shear stress of its last two windows of
-    # preshear_window (m; default a fifth of the travel) differ by at most preshear_tolerance;
-    # it fails (not_steady) if that takes more than preshear_displacement (m; default
-    # displacement).
-    preshear_displacement: float | None = _key(_POSITIVE, None)
-    preshear_window: float | None = _key(_POSITIVE, None)
-    preshear_tolerance: float = _key(_Number(0, 1, lo_open=True, hi_open=True), 0.05)
+    normal_stresses: tuple[float, ...] = _key(_NumberList(_POSITIVE, MAX_TESTS), unit="Pa",
+                                              doc="normal stresses of the failure line")
+    repeats: int = _key(_Number(1, 1000, integer=True), 1,
+                        doc="samples per normal stress; repeat i uses seed `seed + i`")
+    seed: int = _key(_Number(0, MAX_SEED, integer=True), 1,
+                     doc="packing seed of the first repeat")
+    velocity: float = _key(_POSITIVE, doc="speed of ring and lid", unit="m/s")
+    displacement: float = _key(_POSITIVE, unit="m",
+                               doc="travel of the ring; at most half of `box.length` (with "
+                                   "the Jenike pre-shear's travel)")
+    damping: float = _key(_FRACTION, 0.2, doc="YADE numerical (Cundall) damping")
+    timestep_safety: float = _key(_UNIT, 0.5, doc="timestep = safety x `PWaveTimeStep()`")
+    log_points: int = _key(_Number(10, 100_000, integer=True), 100,
+                           doc="rows of the force log during shear")
+    preparation_friction_deg: float | None = _key(
+        _ANGLE, None, unit="deg", default_doc="`material.friction_deg`",
+        doc="friction while the sample is poured and settled; set it to compare every "
+            "friction value on the same packings")
+    consolidate_at_preparation_friction: bool = _key(
+        _Flag(), False,
+        doc="consolidate at `preparation_friction_deg` too and switch every particle contact "
+            "to the test's friction only to shear, so tests that differ in friction (or "
+            "cohesion) continue one consolidated packing; needs `preparation_friction_deg`. "
+            "It does not make paired differences less noisy (measured, "
+            "`benchmarks/common_consolidation.py`: ratio 0.97 [0.76, 1.24] over 16 seeds); it "
+            "saves consolidations")
+    consolidation_unbalanced: float = _key(
+        _Number(0, 1, lo_open=True, hi_open=True), 0.02,
+        doc="consolidation ends below this YADE unbalanced force (and within 2% of the "
+            "normal stress)")
+    reuse_consolidation: bool = _key(
+        _Flag(), True,
+        doc="tests that differ only in cohesion continue one saved consolidated state (bonds "
+            "form after consolidation); false: each test consolidates in its own run (the "
+            "Jenike procedure needs true)")
+    stop_after_peak: bool = _key(
+        _Flag(), False,
+        doc="end each shear once the shear force (interval means) has stayed below "
+            "(1 - `peak_drop`) of its maximum for `peak_drop_travel`; the test then has a "
+            "peak and no residual (refused with a residual target)")
+    peak_drop: float = _key(_Number(0, 1, lo_open=True, hi_open=True), 0.2,
+                            doc="fraction below the maximum that counts as past the peak")
+    peak_drop_travel: float | None = _key(
+        _POSITIVE, None, unit="m", default_doc=f"{_DROP_TRAVEL_SHARE:.0%} of `displacement`",
+        doc="travel below the peak before the shear stops")
+    procedure: str = _key(
+        _Choice(("direct", "jenike")), "direct",
+        doc='`"direct"`: each test consolidates at its own normal stress and shears; '
+            '`"jenike"` (ASTM D6128): consolidate and pre-shear each seed once at '
+            "`preshear_normal_stress` until the shear stress is steady, then lower that state "
+            "to each normal stress and shear it to failure, the points forming a yield locus "
+            "(yield_locus.json); see [docs/jenike.md](jenike.md)")
+    preshear_normal_stress: float | None = _key(
+        _POSITIVE, None, unit="Pa",
+        doc="Jenike only, and required there: the pre-shear normal stress, above every "
+            "`normal_stresses`")
+    preshear_displacement: float | None = _key(
+        _POSITIVE, None, unit="m", default_doc="`displacement`",
+        doc="Jenike only: the longest pre-shear (`not_steady` beyond it)")
+    preshear_window: float | None = _key(
+        _POSITIVE, None, unit="m",
+        default_doc=f"`preshear_displacement` / {_PRESHEAR_WINDOWS:g}",
+        doc="Jenike only: travel of each window of the steadiness test (two must fit in the "
+            "pre-shear)")
+    preshear_tolerance: float = _key(
+        _Number(0, 1, lo_open=True, hi_open=True), 0.05,
+        doc="Jenike: the pre-shear is steady when its last two windows' mean shear stresses "
+            "differ by at most this fraction")
 
     def drop_travel(self) -> float:
         """The travel below the peak after which stop_after_peak ends the shear, m."""
-        return 0.15 * self.displacement if self.peak_drop_travel is None else self.peak_drop_travel
+        given = self.peak_drop_travel
+        return _DROP_TRAVEL_SHARE * self.displacement if given is None else given
 
     def preshear_travel(self) -> float:
         """The longest pre-shear of the Jenike procedure, m."""
@@ -255,52 +332,95 @@ class ShearSection:
     def steady_window(self) -> float:
         """The travel of each window of the pre-shear's steadiness test, m."""
         given = self.preshear_window
-        return self.preshear_travel() / 5.0 if given is None else given
+        return self.preshear_travel() / _PRESHEAR_WINDOWS if given is None else given
+
+
+_UNLESS_LAB = "required, unless a lab file"
+_LOCUS_ONLY = 'Jenike procedure only (`shear.procedure = "jenike"`, peak strength)'
 
 
 @dataclass(frozen=True, kw_only=True)
 class TargetSection:
     """Measured Mohr-Coulomb envelope the simulations must reproduce, within tolerances."""
 
-    # Required, unless they come from lab_tests or lab_yield_locus (calibration/lab_target.py).
-    phi_deg: float | None = _key(_Number(0, 90, lo_open=True, hi_open=True), None)
-    c_pa: float | None = _key(_NON_NEGATIVE, None)
-    phi_tol_deg: float | None = _key(_POSITIVE, None)  # with a lab file: derived if left out
-    c_tol_pa: float | None = _key(_POSITIVE, None)
-    # A lab's tests (CSV, relative to the config) fitted into phi, c and their standard errors
-    # and covariance, and the residual line from its residual column; or a lab's Jenike sheet
-    # evaluated into the line and sigma_c, ffc and phi_e (docs/lab-target.md).
-    lab_tests: str | None = _key(_Text(expected="a path to a CSV file"), None)
-    lab_yield_locus: str | None = _key(_Text(expected="a path to a CSV file"), None)
-    strength: str = _key(_Choice(("peak", "residual")), "peak")
-    # The residual line to match as well as the peak line (with its bonds broken it is set by
-    # friction, so it identifies friction where the peak line trades it off against cohesion).
-    residual_phi_deg: float | None = _key(_Number(0, 90, lo_open=True, hi_open=True), None)
-    residual_c_pa: float | None = _key(_NON_NEGATIVE, None)
-    residual_phi_tol_deg: float | None = _key(_POSITIVE, None)
-    residual_c_tol_pa: float | None = _key(_POSITIVE, None)
-    # Standard errors of the measured target lines (from the lab's repeats; `yadecal shear`
-    # prints a simulated line's): each parameter's interval then holds the uncertainty of
-    # the target as well as that of the simulations, not only the latter.
-    phi_se_deg: float = _key(_NON_NEGATIVE, 0.0)
-    c_se_pa: float = _key(_NON_NEGATIVE, 0.0)
-    residual_phi_se_deg: float = _key(_NON_NEGATIVE, 0.0)
-    residual_c_se_pa: float = _key(_NON_NEGATIVE, 0.0)
-    # Covariance of a line's phi and c (deg Pa; a fitted line's are strongly anticorrelated).
-    phi_c_cov_deg_pa: float = _key(_FINITE, 0.0)
-    residual_phi_c_cov_deg_pa: float = _key(_FINITE, 0.0)
-    # Values of the Jenike yield locus to match as well (shear.procedure = "jenike"): the
-    # unconfined yield strength sigma_c (Pa), the flow function ffc = sigma_1 / sigma_c and
-    # the effective angle of internal friction phi_e (deg), each with its tolerance.
-    sigma_c_pa: float | None = _key(_POSITIVE, None)
-    sigma_c_tol_pa: float | None = _key(_POSITIVE, None)
-    sigma_c_se_pa: float = _key(_NON_NEGATIVE, 0.0)
-    ffc: float | None = _key(_POSITIVE, None)
-    ffc_tol: float | None = _key(_POSITIVE, None)
-    ffc_se: float = _key(_NON_NEGATIVE, 0.0)
-    phi_e_deg: float | None = _key(_Number(0, 90, lo_open=True, hi_open=True), None)
-    phi_e_tol_deg: float | None = _key(_POSITIVE, None)
-    phi_e_se_deg: float = _key(_NON_NEGATIVE, 0.0)
+    # Required unless they come from lab_tests or lab_yield_locus (calibration/lab_target.py).
+    phi_deg: float | None = _key(
+        _Number(0, 90, lo_open=True, hi_open=True), None, unit="deg",
+        default_doc=_UNLESS_LAB, doc="friction angle of the measured failure line")
+    c_pa: float | None = _key(_NON_NEGATIVE, None, unit="Pa", default_doc=_UNLESS_LAB,
+                              doc="cohesion of the measured failure line")
+    phi_tol_deg: float | None = _key(_POSITIVE, None, unit="deg", default_doc=_UNLESS_LAB,
+                                     doc="tolerance of the calibration on `phi_deg`; derived "
+                                         "from a lab file when left out")
+    c_tol_pa: float | None = _key(_POSITIVE, None, unit="Pa", default_doc=_UNLESS_LAB,
+                                  doc="tolerance of the calibration on `c_pa`; derived from a "
+                                      "lab file when left out")
+    lab_tests: str | None = _key(
+        _Text(expected="a path to a CSV file"), None,
+        doc="a CSV of the lab's shear tests (relative to the config), fitted into the target "
+            "with its standard errors and covariance, and into the residual line from its "
+            "residual column; see [docs/lab-target.md](lab-target.md)")
+    lab_yield_locus: str | None = _key(
+        _Text(expected="a path to a CSV file"), None,
+        doc="or a lab's Jenike sheet (CSV, relative to the config), evaluated into the line "
+            "and `sigma_c_pa`, `ffc` and `phi_e_deg` with their standard errors (with "
+            '`shear.procedure = "jenike"`); see [docs/lab-target.md](lab-target.md)')
+    strength: str = _key(_Choice(("peak", "residual")), "peak",
+                         doc="fit peak or residual strengths")
+    residual_phi_deg: float | None = _key(
+        _Number(0, 90, lo_open=True, hi_open=True), None, unit="deg",
+        doc="friction angle of a residual line to match as well as the peak line (all four "
+            '`residual_*` line keys, with `strength = "peak"`; refused with '
+            "`shear.stop_after_peak`): with its bonds broken it is set by friction, so it "
+            "identifies friction where the peak line trades it off against cohesion")
+    residual_c_pa: float | None = _key(_NON_NEGATIVE, None, unit="Pa",
+                                       doc="cohesion of the residual line (see "
+                                           "`residual_phi_deg`)")
+    residual_phi_tol_deg: float | None = _key(_POSITIVE, None, unit="deg",
+                                              doc="tolerance on `residual_phi_deg`")
+    residual_c_tol_pa: float | None = _key(_POSITIVE, None, unit="Pa",
+                                           doc="tolerance on `residual_c_pa`")
+    phi_se_deg: float = _key(
+        _NON_NEGATIVE, 0.0, unit="deg",
+        doc="standard error of the measured `phi_deg` (a lab's from its repeats; `yadecal "
+            "shear` prints a simulated line's): each parameter's interval then holds the "
+            "target's uncertainty too, not only that of the simulations")
+    c_se_pa: float = _key(_NON_NEGATIVE, 0.0, unit="Pa",
+                          doc="standard error of `c_pa` (as `phi_se_deg`)")
+    residual_phi_se_deg: float = _key(_NON_NEGATIVE, 0.0, unit="deg",
+                                      doc="standard error of `residual_phi_deg` (as "
+                                          "`phi_se_deg`)")
+    residual_c_se_pa: float = _key(_NON_NEGATIVE, 0.0, unit="Pa",
+                                   doc="standard error of `residual_c_pa` (as `phi_se_deg`)")
+    phi_c_cov_deg_pa: float = _key(
+        _FINITE, 0.0, unit="deg Pa",
+        doc="covariance of `phi_deg` and `c_pa` (a fitted line's are strongly "
+            "anticorrelated); at most `phi_se_deg` x `c_se_pa` in size")
+    residual_phi_c_cov_deg_pa: float = _key(
+        _FINITE, 0.0, unit="deg Pa",
+        doc="covariance of `residual_phi_deg` and `residual_c_pa` (as `phi_c_cov_deg_pa`)")
+    sigma_c_pa: float | None = _key(
+        _POSITIVE, None, unit="Pa",
+        doc=f"{_LOCUS_ONLY}: the unconfined yield strength of the yield locus, to match "
+            "within `sigma_c_tol_pa` as well as `phi_deg` and `c_pa`; see "
+            "[Calibrating against a yield locus](jenike.md#calibrating-against-a-yield-locus)")
+    sigma_c_tol_pa: float | None = _key(_POSITIVE, None, unit="Pa",
+                                        doc="tolerance on `sigma_c_pa`, set with it")
+    sigma_c_se_pa: float = _key(_NON_NEGATIVE, 0.0, unit="Pa",
+                                doc="standard error of `sigma_c_pa` (as `phi_se_deg`)")
+    ffc: float | None = _key(_POSITIVE, None,
+                             doc=f"{_LOCUS_ONLY}: the flow function ffc = sigma_1 / sigma_c, "
+                                 "to match within `ffc_tol` (as `sigma_c_pa`)")
+    ffc_tol: float | None = _key(_POSITIVE, None, doc="tolerance on `ffc`, set with it")
+    ffc_se: float = _key(_NON_NEGATIVE, 0.0, doc="standard error of `ffc` (as `phi_se_deg`)")
+    phi_e_deg: float | None = _key(
+        _Number(0, 90, lo_open=True, hi_open=True), None, unit="deg",
+        doc=f"{_LOCUS_ONLY}: the effective angle of internal friction, to match within "
+            "`phi_e_tol_deg` (as `sigma_c_pa`)")
+    phi_e_tol_deg: float | None = _key(_POSITIVE, None, unit="deg",
+                                       doc="tolerance on `phi_e_deg`, set with it")
+    phi_e_se_deg: float = _key(_NON_NEGATIVE, 0.0, unit="deg",
+                               doc="standard error of `phi_e_deg` (as `phi_se_deg`)")
 
     def has_residual(self) -> bool:
         return self.residual_phi_deg is not None
@@ -323,21 +443,37 @@ LOCUS_TARGET_KEYS = {  # yield-locus value: its target's value, tolerance and se
 @dataclass(frozen=True)
 class ParameterRange:
     name: str
-    start: float = _key(_FINITE)
-    min: float = _key(_FINITE)
-    max: float = _key(_FINITE)
-    # "auto": log for cohesion and stiffness ranges of two decades or more, else linear
-    scale: str = _key(_Choice(("auto", "linear", "log")), "auto")
+    start: float = _key(_FINITE, doc="the value the calibration starts from, within `min` and "
+                        "`max`")
+    min: float = _key(_FINITE, doc="lower bound, inside the `[material]` key's own limits")
+    max: float = _key(_FINITE, doc="upper bound, above `min` and inside the `[material]` key's "
+                      "own limits")
+    scale: str = _key(_Choice(("auto", "linear", "log")), "auto",
+                      doc='how the range is searched; `"auto"`: log for cohesion and stiffness '
+                          'ranges of two decades or more, else linear')
 
 
 @dataclass(frozen=True, kw_only=True)
 class CalibrationSection:
-    method: str = _key(_Choice(("staged", "joint")), "staged")
-    max_simulations: int = _key(_Number(1, 10 * MAX_TESTS, integer=True), 300)
-    # Shear tests a round runs at once (a cluster's slots): free slots get the lines the
-    # calibration would want next; 0 = the lines of one decision per round.
-    width: int = _key(_Number(0, 10 * MAX_TESTS, integer=True), 0)
-    parameters: tuple[ParameterRange, ...] = _key(_ParameterTables())
+    method: str = _key(_Choice(("staged", "joint")), "staged",
+                       doc='`"staged"`: phi with the friction parameters, then c with the '
+                           'cohesion ones; `"joint"`: both at once')
+    max_simulations: int = _key(_Number(1, 10 * MAX_TESTS, integer=True), 300,
+                                doc="budget of YADE shear tests")
+    width: int = _key(
+        _Number(0, 10 * MAX_TESTS, integer=True), 0,
+        doc="shear tests a round runs at once: set it to a cluster's slots (`executor.jobs` x "
+            "tests per worker) and each round's free slots get the lines the calibration "
+            "would want next (every perturbation at the start; the step with a line either "
+            "side along the least-known parameter, then seeds at it); 0 runs the lines of one "
+            "decision per round. `calibration.json` records the tests of every round "
+            "(`rounds`). Measured on the noisy double in benchmarks/README.md (width 64: 0.31 "
+            "x the rounds of width 8 at 1.23 x the tests; at width 32, 4 runs of 100 spent "
+            "their budget in a loop of design lines for cohesion)")
+    parameters: tuple[ParameterRange, ...] = _key(
+        _ParameterTables(),
+        doc="one table per `[material]` key to calibrate, NAME being the key (`cohesion` sets "
+            "both cohesions); its keys below")
 
 
 _COUNT = _Number(1, MAX_JOBS, integer=True)  # jobs, cores, processes
@@ -347,19 +483,33 @@ _COUNT = _Number(1, MAX_JOBS, integer=True)  # jobs, cores, processes
 class JobqueueSection:
     """A batch job of Dask workers (dask-jobqueue); each worker thread runs one YADE process."""
 
-    kind: str = _key(_Choice(("slurm", "pbs")))
-    cores: int = _key(_COUNT)  # worker threads per job, i.e. concurrent tests per job
-    memory: str = _key(_Text(expected='a size like "16GB" (memory per job)'))
-    walltime: str = _key(_Text(expected='a time like "02:00:00"'))
-    processes: int | None = _key(_COUNT, None)  # worker processes per job; None = cores
-    queue: str | None = _key(_Text(), None)
-    account: str | None = _key(_Text(), None)
-    interface: str | None = _key(_Text(), None)  # network interface of workers, e.g. "ib0"
-    local_directory: str | None = _key(_Text(), None)  # worker scratch space (not the store)
-    log_directory: str | None = _key(_Text(), None)  # where the batch system writes output
-    python: str | None = _key(_Text(), None)  # interpreter on the nodes [default: this one]
-    job_script_prologue: tuple[str, ...] = _key(_Texts(), ())  # shell lines before the worker
-    job_extra_directives: tuple[str, ...] = _key(_Texts(), ())  # extra #SBATCH / #PBS options
+    kind: str = _key(_Choice(("slurm", "pbs")), doc="the batch system")
+    cores: int = _key(_COUNT, doc="worker threads per job, i.e. concurrent tests per job")
+    memory: str = _key(_Text(expected='a size like "16GB" (memory per job)'),
+                       doc="memory per job")
+    walltime: str = _key(
+        _Text(expected='a time like "02:00:00"'),
+        doc=f"wall time of each job; workers retire at {WORKER_LIFETIME_SHARE:.0%} of it and "
+            "hand their tests back, and `yade.timeout_s` must fit in that; see "
+            "[docs/cluster.md](cluster.md)")
+    processes: int | None = _key(_COUNT, None, default_doc="`cores`",
+                                 doc="worker processes per job, a divisor of `cores` (each "
+                                     "worker gets cores / processes threads)")
+    queue: str | None = _key(_Text(), None, doc="queue (partition) the jobs go to, one word")
+    account: str | None = _key(_Text(), None, doc="account the jobs are charged to, one word")
+    interface: str | None = _key(_Text(), None, doc='network interface of the workers, e.g. '
+                                 '`"ib0"`, one word')
+    local_directory: str | None = _key(_Text(), None,
+                                       doc="worker scratch space (not the store)")
+    log_directory: str | None = _key(_Text(), None, default_doc="`DIR/worker-logs` of `--out`",
+                                     doc="where the batch system writes the jobs' output")
+    python: str | None = _key(_Text(), None, default_doc="this interpreter",
+                              doc="the Python interpreter on the nodes")
+    job_script_prologue: tuple[str, ...] = _key(
+        _Texts(), (), doc="shell lines run before the worker, one per string (e.g. `module "
+                          "load yade`)")
+    job_extra_directives: tuple[str, ...] = _key(
+        _Texts(), (), doc="extra #SBATCH / #PBS options, one per string")
 
     @property
     def workers_per_job(self) -> int:
@@ -369,14 +519,26 @@ class JobqueueSection:
 @dataclass(frozen=True, kw_only=True)
 class ExecutorSection:
     """Where tests run: "local" (a pool of `jobs` YADE processes here) or "dask" (a running
-    scheduler at `address`, or one started in batch jobs by `jobqueue`; its workers run the
-    tests, `jobs` then being the number of workers the job queue is scaled to)."""
+    scheduler at `address`, or one started in batch jobs by `jobqueue`)."""
 
-    kind: str = _key(_Choice(("local", "dask")), "local")
-    jobs: int | None = _key(_COUNT, None)  # None = number of cores (or of workers per job)
-    address: str | None = _key(_Text(expected='a scheduler address like "tcp://host:8786"'),
-                               None)
-    jobqueue: JobqueueSection | None = _key(_Table(JobqueueSection), None)
+    kind: str = _key(
+        _Choice(("local", "dask")), "local",
+        doc='`"local"`: a pool of `jobs` YADE processes on this machine; `"dask"`: the '
+            "workers of a Dask cluster, given by `executor.address` (a running scheduler) or "
+            "`[executor.jobqueue]` (batch jobs started for the run), one of the two. Every "
+            "command that runs tests honours it (`shear`, `calibrate` and its `--plan`, "
+            "`campaign`)")
+    jobs: int | None = _key(_COUNT, None, default_doc="cores (with `jobqueue`: workers per job)",
+                            doc="concurrent YADE processes; with `jobqueue`, the workers the "
+                                "job queue is scaled to")
+    address: str | None = _key(
+        _Text(expected='a scheduler address like "tcp://host:8786"'), None,
+        doc="a running Dask scheduler; `jobs` or `--jobs` with an `address` is refused (the "
+            "scheduler's workers decide)")
+    jobqueue: JobqueueSection | None = _key(
+        _Table(JobqueueSection), None,
+        doc="batch jobs of Dask workers started for the run (dask-jobqueue); its keys below; "
+            "see [docs/cluster.md](cluster.md)")
 
 
 _MATERIAL_DOMAINS = {f.name: f.metadata["check"] for f in fields(MaterialSection)}
