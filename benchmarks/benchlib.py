@@ -1,8 +1,8 @@
 """Shared plumbing of the benchmarks: arguments, machine record, tables, result files.
 
 Every benchmark is a module of the `benchmarks` package, run from the repository root as
-`python3 -m benchmarks.NAME [--quick]` (the root is then on the import path, so are yadecal
-and the test doubles). It prints one or more tables and writes
+`python3 -m benchmarks.NAME [--quick]` (the root is then on the import path, so is yadecal
+with its test doubles, yadecal.testing). It prints one or more tables and writes
 `benchmarks/results/NAME.json` (everything measured, plus the machine and the command line)
 and `benchmarks/results/NAME.md` (the same tables as markdown).
 """

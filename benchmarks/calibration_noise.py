@@ -1,6 +1,6 @@
 """The calibrator on a test double as noisy as the measured shear test: convergence and coverage.
 
-No YADE: tests/shear_doubles.py has the measured noise (SE of phi 1.75 deg per 8-test line),
+No YADE: yadecal/testing/noisy.py has the measured noise (SE of phi 1.75 deg per 8-test line),
 friction's effect saturating above 26 deg and cohesion moving c and a little phi.  From starts
 8 deg and a factor 3 in cohesion away, over many noise seeds, it counts: how runs end, whether
 the calibrated point's noise-free line is within tolerance, the shear tests used, and how often
@@ -26,7 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.calibrators import parse_truth
-from tests.shear_doubles import (
+from yadecal.calibration.calibrator import Status, Target, calibrate
+from yadecal.sim.store import json_safe
+from yadecal.testing.noisy import (
     BOUNDS,
     STARTS,
     STRESSES,
@@ -37,8 +39,6 @@ from tests.shear_doubles import (
     residual_response,
     response,
 )
-from yadecal.calibration.calibrator import Status, Target, calibrate
-from yadecal.sim.store import json_safe
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

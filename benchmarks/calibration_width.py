@@ -18,8 +18,8 @@ import sys
 
 from benchmarks.calibration_noise import RESULTS, one_run
 from benchmarks.noise_compare import median_interval, ratio_interval, wilson
-from tests.shear_doubles import STARTS
 from yadecal.sim.store import json_safe
+from yadecal.testing.noisy import STARTS
 
 BUDGET = 600  # tests; --widths max: a round as wide as the budget
 

@@ -71,7 +71,7 @@ def shear(ring, log):
 RENDER = """
 import sys
 import jinja2
-from tests.conftest import tiny_config
+from yadecal.config import load_config
 from yadecal.sim import scripts
 def environment():
     env = jinja2.Environment(loader=jinja2.FileSystemLoader("templates"),
@@ -79,7 +79,8 @@ def environment():
     env.filters["py"] = scripts.python_literal
     return env
 scripts._environment = environment
-sys.stdout.write(scripts.render_shear_script(tiny_config(), float(sys.argv[1]), int(sys.argv[2])))
+config = load_config("campaigns/tiny.toml")
+sys.stdout.write(scripts.render_shear_script(config, float(sys.argv[1]), int(sys.argv[2])))
 """
 
 

@@ -29,8 +29,8 @@ from pathlib import Path
 
 from benchmarks import benchlib
 from benchmarks.benchlib import Timer, log, median
-from tests.conftest import write_toml
 from yadecal.sim.store import RESULT_FILE, read_json
+from yadecal.testing.config_files import write_toml
 
 NAME = "speedup"
 OLD = "f259fcd"  # main when issue 13 was taken up

@@ -15,11 +15,12 @@ import tomllib
 
 import pytest
 
-from tests.conftest import ROOT, write_toml
+from tests.conftest import ROOT
 from yadecal.calibration.run import YadeEvaluator
 from yadecal.config import parse_config
 from yadecal.sim.executors import LocalExecutor
 from yadecal.sim.store import RunStore
+from yadecal.testing.config_files import write_toml
 
 pytestmark = pytest.mark.yade
 

@@ -8,12 +8,12 @@ import types
 import numpy as np
 import pytest
 
-from tests.shear_doubles import STARTS, TRUTH, NoisyShearDouble, noisy_problem
 from yadecal.calibration.calibrator import Parameter, Problem, Status, Target, calibrate
 from yadecal.calibration.identification import identify
 from yadecal.calibration.model import fit_local_model
 from yadecal.calibration.moves import Planner
 from yadecal.calibration.problem import default_scale
+from yadecal.testing.noisy import STARTS, TRUTH, NoisyShearDouble, noisy_problem
 
 STRESSES = np.array([10e3, 20e3, 30e3, 40e3])
 

@@ -12,7 +12,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from tests.test_calibrate import ConfiguredShearDouble, quickstart_data
+from tests.test_calibrate import quickstart_data
 from yadecal.calibration import report as calibration_report
 from yadecal.calibration import run as calibration_run
 from yadecal.calibration.calibrator import calibrate
@@ -23,6 +23,7 @@ from yadecal.line.fitting import fit_failure_line
 from yadecal.sim import runner
 from yadecal.sim.log_columns import FORCE_LOG_COLUMNS
 from yadecal.sim.store import RunStore, write_json_atomic
+from yadecal.testing.analytic import ConfiguredShearDouble
 
 SECONDS_PER_TEST = 30.0  # what ConfiguredShearDouble records of each test
 

@@ -18,12 +18,13 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from tests.conftest import ROOT, TINY, tiny_data, write_toml
+from tests.conftest import ROOT, TINY, tiny_data
 from tests.conftest import yadecal as run_yadecal
 from yadecal.cli import main
 from yadecal.cli.common import InputError
 from yadecal.config import ConfigError
 from yadecal.sim.store import file_lock
+from yadecal.testing.config_files import write_toml
 
 # The package exports the commands under the submodules' names, so import the modules by path.
 shear_module = importlib.import_module("yadecal.cli.shear")

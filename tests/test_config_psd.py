@@ -10,11 +10,12 @@ import math
 import numpy as np
 import pytest
 
-from tests.conftest import ROOT, script_constants, tiny_data, write_toml
+from tests.conftest import ROOT, script_constants, tiny_data
 from yadecal.campaign.spec import parse_campaign
 from yadecal.config import ConfigError, astm_warning, load_config, parse_config
 from yadecal.sim.geometry import config_geometry
 from yadecal.sim.scripts import Protocol, render_shear_script
+from yadecal.testing.config_files import write_toml
 
 SIZES = [0.0012, 0.0016, 0.0020, 0.0024]
 PASSING = [0.0, 0.3, 0.7, 1.0]

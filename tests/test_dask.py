@@ -17,7 +17,7 @@ from types import SimpleNamespace
 import pytest
 from click.testing import CliRunner
 
-from tests.conftest import ROOT, tiny_data, write_toml
+from tests.conftest import ROOT, tiny_data
 from tests.test_campaign_yade import write_campaign, yadecal
 from yadecal.campaign.spec import parse_campaign
 from yadecal.cli import main
@@ -32,6 +32,7 @@ from yadecal.sim.dask_executor import (
     make_executor,
 )
 from yadecal.sim.progress import Progress
+from yadecal.testing.config_files import write_toml
 
 distributed = pytest.importorskip("distributed")
 pytest.importorskip("dask_jobqueue")

@@ -12,8 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import TINY, stand_in_command, tiny_data, write_toml
+from tests.conftest import TINY, stand_in_command, tiny_data
 from tests.test_cli_errors import assert_input_error, invoke, one_line
+from yadecal.testing.config_files import write_toml
 
 pytest.importorskip("dask_jobqueue")
 

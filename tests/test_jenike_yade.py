@@ -9,8 +9,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tests.conftest import tiny_data, write_toml, yadecal, yadecal_ok
+from tests.conftest import tiny_data, yadecal, yadecal_ok
 from yadecal.line.yield_locus import REPORTED
+from yadecal.testing.config_files import write_toml
 
 pytestmark = pytest.mark.yade
 

@@ -16,9 +16,8 @@ import pytest
 from click.testing import CliRunner
 from scipy import stats
 
-from tests.conftest import tiny_data, write_toml
+from tests.conftest import tiny_data
 from tests.test_calibrate import (
-    AnalyticShearDouble,
     calibrate_command,
     cli_doubles,  # noqa: F401 (a fixture of the tests below)
     quickstart_data,
@@ -38,6 +37,8 @@ from yadecal.config import ConfigError, load_config
 from yadecal.line.failure_line import MIN_TESTS
 from yadecal.line.fitting import fit_table
 from yadecal.line.yield_locus import SeedLocus, evaluate_yield_locus, flowability
+from yadecal.testing.analytic import AnalyticShearDouble
+from yadecal.testing.config_files import write_toml
 
 RNG = np.random.default_rng(29)
 SIGMA = np.repeat([10e3, 20e3, 30e3, 40e3], 3)

@@ -15,14 +15,14 @@ import math
 import numpy as np
 import pytest
 
-from tests.shear_doubles import STRESSES, Line, _rng
 from yadecal.calibration.calibrator import CalibrationError, Measurement, Status, calibrate
 from yadecal.calibration.locus_model import LocusFit, fit_preshear_model, locus_values
 from yadecal.calibration.model import fit_local_model
 from yadecal.calibration.plan import make_plan
 from yadecal.calibration.problem import LocusTarget, Parameter, Problem, Target
-from yadecal.line.fitting import fit_failure_line
 from yadecal.line.yield_locus import mohr_evaluation
+from yadecal.testing.common import Line, noise_rng
+from yadecal.testing.noisy import STRESSES
 
 TRUTH = {"friction_deg": 20.0, "cohesion": 6e4}
 START = {"friction_deg": 28.0, "cohesion": 2e4}
@@ -65,18 +65,16 @@ class JenikeDouble:
         tests = []
         for repeat in range(2):
             seed = 1 + 2 * replicate + repeat
-            noise = _rng(seed, point["friction_deg"]).standard_normal()
+            noise = noise_rng(seed, point["friction_deg"]).standard_normal()
             preshear = {"preshear_key": f"seed {seed} friction {point['friction_deg']!r}",
                         "preshear_shear_stress_pa": preshear_tau(point) * (1 + NOISE_REL * noise)}
             for sigma in STRESSES:
-                e = _rng(seed, sigma, *sorted(point.values())).standard_normal()
+                e = noise_rng(seed, sigma, *sorted(point.values())).standard_normal()
                 tau = math.tan(math.radians(phi)) * sigma + c + NOISE_REL * sigma * e
                 tests.append({"normal_stress_pa": sigma, "seed": seed, "status": "ok",
                               "peak_shear_stress_pa": tau, "residual_shear_stress_pa": None}
                              | (preshear if self.with_preshear else {}))
-        fit = fit_failure_line([t["normal_stress_pa"] for t in tests],
-                               [t["peak_shear_stress_pa"] for t in tests])
-        return Line(fit.phi_deg, fit.c_pa, fit.phi_se_deg, fit.c_se_pa, len(tests), tests)
+        return Line.fitted(tests)
 
 
 def problem(names: tuple[str, ...], start: dict[str, float] = START) -> Problem:

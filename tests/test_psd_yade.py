@@ -6,8 +6,9 @@ import json
 
 import pytest
 
-from tests.conftest import tiny_data, write_toml, yadecal_ok
+from tests.conftest import tiny_data, yadecal_ok
 from yadecal.psd import SieveTable
+from yadecal.testing.config_files import write_toml
 
 SIZE_SCALE = 1.2
 TABLE = SieveTable((0.0010, 0.0013, 0.0017, 0.0020), (0.0, 0.3, 0.7, 1.0))  # times 1.2: the box

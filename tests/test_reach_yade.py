@@ -8,7 +8,8 @@ import json
 
 import pytest
 
-from tests.conftest import tiny_data, write_toml, yadecal
+from tests.conftest import tiny_data, yadecal
+from yadecal.testing.config_files import write_toml
 
 pytestmark = pytest.mark.yade
 

@@ -13,12 +13,12 @@ import math
 import numpy as np
 import pytest
 
-from tests.shear_doubles import STRESSES, Line, _rng
 from yadecal.calibration.calibrator import Parameter, Problem, Status, Target, calibrate
 from yadecal.calibration.model import StackedFit, fit_local_model
 from yadecal.calibration.run import problem_of
 from yadecal.config import parse_config
-from yadecal.line.fitting import fit_failure_line
+from yadecal.testing.common import Line, noise_rng
+from yadecal.testing.noisy import STRESSES
 
 TRUTH = {"friction_deg": 20.0, "cohesion": 6e4}
 START = {"friction_deg": 28.0, "cohesion": 2e4}
@@ -52,16 +52,14 @@ class ValleyDouble:
         for sigma in STRESSES:
             for repeat in range(2):
                 seed = 1 + 2 * replicate + repeat
-                noise = _rng(seed, sigma, *sorted(point.values())).standard_normal(2)
+                noise = noise_rng(seed, sigma, *sorted(point.values())).standard_normal(2)
                 taus = [math.tan(math.radians(phi)) * sigma + c + NOISE_REL * sigma * e
                         for (phi, c), e in zip((peak_line(point), residual_line(point)), noise,
                                                strict=True)]
                 tests.append({"normal_stress_pa": sigma, "seed": seed, "status": "ok",
                               "peak_shear_stress_pa": taus[0],
                               "residual_shear_stress_pa": taus[1]})
-        fit = fit_failure_line([t["normal_stress_pa"] for t in tests],
-                               [t["peak_shear_stress_pa"] for t in tests])
-        return Line(fit.phi_deg, fit.c_pa, fit.phi_se_deg, fit.c_se_pa, len(tests), tests)
+        return Line.fitted(tests)
 
 
 def problem(with_residual: bool) -> Problem:

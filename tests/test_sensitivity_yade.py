@@ -7,7 +7,8 @@ import tomllib
 
 import pytest
 
-from tests.conftest import ROOT, write_toml, yadecal
+from tests.conftest import ROOT, yadecal
+from yadecal.testing.config_files import write_toml
 
 pytestmark = pytest.mark.yade
 

@@ -14,8 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import processes_under, tiny_data, write_toml, yadecal
+from tests.conftest import processes_under, tiny_data, yadecal
 from tests.local_slurm import LocalSlurm, missing
+from yadecal.testing.config_files import write_toml
 
 pytestmark = [pytest.mark.slurm, pytest.mark.yade]
 pytest.importorskip("dask_jobqueue")

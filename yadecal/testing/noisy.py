@@ -1,4 +1,5 @@
-"""TEST DOUBLE of a YADE failure-line evaluation as noisy as the measured one.
+"""TEST DOUBLE of a YADE failure-line evaluation as noisy as the measured one, for unit tests
+and benchmarks of the calibrator's decisions (never a shear test).
 
 Measured on a 600-sphere box: the standard error of phi of an 8-test line is 1.75 deg;
 dphi/dfriction is 0.56 below 26 deg and 0.25 above (it saturates); bond cohesion raises c
@@ -10,14 +11,9 @@ drawn from the test's point, seed and stress only, so a resumed run sees the sam
 from __future__ import annotations
 
 import math
-import struct
-import zlib
-from dataclasses import dataclass
-
-import numpy as np
 
 from yadecal.calibration.problem import Parameter, Problem, Target, default_scale
-from yadecal.line.fitting import fit_failure_line
+from yadecal.testing.common import Line, noise_rng
 
 STRESSES = (10e3, 20e3, 30e3, 40e3)
 NOISE_REL = 0.05  # sd of one test's tau / sigma: SE(phi) of an 8-test line about 1.75 deg
@@ -55,25 +51,6 @@ def response(point: dict[str, float]) -> tuple[float, float]:
     return phi, c
 
 
-@dataclass
-class Line:
-    """Stands in for calibration_run.LineEvaluation."""
-
-    phi_deg: float
-    c_pa: float
-    phi_se_deg: float
-    c_se_pa: float
-    n_tests: int
-    tests: list
-
-    def to_dict(self) -> dict:
-        return {"tests": self.tests}
-
-
-def _rng(*numbers: float) -> np.random.Generator:
-    return np.random.default_rng(zlib.crc32(struct.pack(f"{len(numbers)}d", *numbers)))
-
-
 class NoisyShearDouble:
     """evaluate(points[, replicates]) with `repeats` tests per stress; counts what it runs."""
 
@@ -90,7 +67,7 @@ class NoisyShearDouble:
         for sigma in STRESSES:
             for repeat in range(self.repeats):
                 seed = 1 + replicate * self.repeats + repeat
-                rng = _rng(self.seed, seed, sigma, *sorted(point.values()))
+                rng = noise_rng(self.seed, seed, sigma, *sorted(point.values()))
                 noise, residual_noise = rng.standard_normal(2)
                 tau = math.tan(math.radians(phi)) * sigma + c + self.noise_rel * sigma * noise
                 residual = (math.tan(math.radians(phi_r)) * sigma + c_r
@@ -99,9 +76,7 @@ class NoisyShearDouble:
                     "normal_stress_pa": sigma, "seed": seed, "status": "ok",
                     "peak_shear_stress_pa": tau, "residual_shear_stress_pa": residual,
                 })
-        fit = fit_failure_line([t["normal_stress_pa"] for t in tests],
-                               [t["peak_shear_stress_pa"] for t in tests])
-        return Line(fit.phi_deg, fit.c_pa, fit.phi_se_deg, fit.c_se_pa, len(tests), tests)
+        return Line.fitted(tests)
 
     def __call__(self, points, replicates=None):
         replicates = replicates or [0] * len(points)
