@@ -1,16 +1,22 @@
 """The layering docs/architecture.md draws, enforced from the imports: no module imports a
-layer above its own, and calibration and campaign, side by side, do not import each other."""
+layer above its own, and calibration and campaign, side by side, do not import each other;
+nor do cli and testing. The test doubles in yadecal.testing are imported by tests/ and
+benchmarks/ only, and no benchmark imports tests/."""
 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
 
-PACKAGE = Path(__file__).resolve().parent.parent / "yadecal"
-# Lowest first; a module may import its own layer and every layer below it.
-LAYERS = {"base": 0, "sim": 1, "line": 2, "calibration": 3, "campaign": 3, "cli": 4}
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGE = ROOT / "yadecal"
+# Lowest first; a module may import its own layer and every layer below it. testing (the test
+# doubles) may import what the calibration imports; nothing in yadecal imports it.
+LAYERS = {"base": 0, "sim": 1, "line": 2, "calibration": 3, "campaign": 3, "cli": 4,
+          "testing": 4}
 
 
 def layer_of(module: str) -> str:
@@ -23,7 +29,9 @@ def imports(path: Path) -> list[str]:
     """The yadecal modules a file imports, at any depth (lazy imports inside functions too)."""
     found = []
     for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+        if isinstance(node, ast.ImportFrom) and node.module == "yadecal" and node.level == 0:
+            found += [f"yadecal.{alias.name}" for alias in node.names]  # from yadecal import x
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             found.append(node.module)
         elif isinstance(node, ast.Import):
             found += [alias.name for alias in node.names]
@@ -47,3 +55,20 @@ def test_no_import_runs_up_a_layer(path):
 def test_the_layers_cover_every_subpackage():
     subpackages = {p.name for p in PACKAGE.iterdir() if (p / "__init__.py").exists()}
     assert subpackages - {"templates"} <= set(LAYERS)
+
+
+@pytest.mark.parametrize("path", [p for p in MODULES if "testing" not in p.parts],
+                         ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_nothing_in_yadecal_imports_the_test_doubles(path):
+    doubles = [name for name in imports(path) if layer_of(name) == "testing"]
+    assert not doubles, f"{path.relative_to(PACKAGE)} imports {doubles}"
+
+
+# An import at the start of a line, in code or in a script a benchmark runs from a string.
+IMPORTS_TESTS = re.compile(r"^\s*(from\s+tests(\.|\s)|import\s+tests\b)", re.MULTILINE)
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "benchmarks").glob("*.py")), ids=lambda p: p.name)
+def test_no_benchmark_imports_tests(path):
+    found = [m.group(0).strip() for m in IMPORTS_TESTS.finditer(path.read_text())]
+    assert not found, f"benchmarks/{path.name}: {found}; its doubles are in yadecal.testing"
