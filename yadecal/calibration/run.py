@@ -65,7 +65,7 @@ class LineEvaluation:
 
 TEST_FIELDS = (
     "key", "status", "normal_stress_pa", "seed", "peak_shear_stress_pa",
-    "residual_shear_stress_pa", "wall_time_s",
+    "residual_shear_stress_pa", "bulk_density_kg_m3", "wall_time_s",
 )
 
 
