@@ -422,8 +422,30 @@ class TargetSection:
     phi_e_se_deg: float = _key(_NON_NEGATIVE, 0.0, unit="deg",
                                doc="standard error of `phi_e_deg` (as `phi_se_deg`)")
 
+    bulk_density_kg_m3: float | None = _key(
+        _Number(1, 1e5), None, unit="kg/m3",
+        doc="the lab's bulk density after consolidation, to match within "
+            "`bulk_density_tol_kg_m3` as well as the line (every test reports its sample's: "
+            "the spheres' mass over the volume under the lid); below the densest packing of "
+            "`particles.density`; not with the Jenike procedure")
+    bulk_density_tol_kg_m3: float | None = _key(_POSITIVE, None, unit="kg/m3",
+                                                doc="tolerance on `bulk_density_kg_m3`, set "
+                                                    "with it")
+    bulk_density_se_kg_m3: float = _key(_NON_NEGATIVE, 0.0, unit="kg/m3",
+                                        doc="standard error of `bulk_density_kg_m3` (as "
+                                            "`phi_se_deg`)")
+    bulk_density_normal_stress_pa: float | None = _key(
+        _POSITIVE, None, unit="Pa", default_doc="the lowest of `shear.normal_stresses`",
+        doc="the normal stress the density was measured at, within the range of "
+            "`shear.normal_stresses`")
+
     def has_residual(self) -> bool:
         return self.residual_phi_deg is not None
+
+    def density_stress(self, normal_stresses: tuple[float, ...]) -> float:
+        """The normal stress the density target is read at."""
+        given = self.bulk_density_normal_stress_pa
+        return min(normal_stresses) if given is None else given
 
     def locus_keys(self) -> dict[str, tuple[str, str, str]]:
         """The yield-locus values this target names: value, tolerance and se keys of each."""
@@ -623,6 +645,7 @@ def _check_calibration(config: Config) -> None:
         raise _Invalid("target", "missing section [target], which [calibration] needs to aim at")
     _check_residual_target(config)
     _check_locus_target(config)
+    _check_density_target(config)
     names = {p.name for p in calibration.parameters}
     if "cohesion" in names and (clash := sorted(names & {"normal_cohesion", "shear_cohesion"})):
         raise _Invalid(
@@ -734,10 +757,45 @@ def _check_locus_target(config: Config) -> None:
                        f"set strength = 'peak' to match {named}")
 
 
+DENSEST_PACKING = 0.74  # solid fraction of spheres in the densest (fcc) packing
+
+
+def _check_density_target(config: Config) -> None:
+    target, shear = config.target, config.shear
+    given = [getattr(target, key) is not None
+             for key in ("bulk_density_kg_m3", "bulk_density_tol_kg_m3")]
+    if given == [True, False]:
+        raise _Invalid("target.bulk_density_tol_kg_m3", "missing: target.bulk_density_kg_m3 "
+                       "is matched within this tolerance, so set both (or neither)")
+    if given[1] and not given[0] or (target.bulk_density_normal_stress_pa is not None
+                                     and not given[0]):
+        raise _Invalid("target.bulk_density_kg_m3", "missing: the other bulk_density_* keys "
+                       "describe it, so set it too (or remove them)")
+    if not given[0]:
+        return
+    densest = DENSEST_PACKING * config.particles.density
+    if target.bulk_density_kg_m3 >= densest:
+        raise _Invalid("target.bulk_density_kg_m3", f"{_show(target.bulk_density_kg_m3)} "
+                       f"kg/m3 is above the densest packing of spheres of particles.density "
+                       f"({DENSEST_PACKING:g} x {_show(config.particles.density)} = "
+                       f"{densest:.4g} kg/m3): check both densities")
+    if shear.procedure == "jenike":
+        raise _Invalid("target.bulk_density_kg_m3", "the Jenike procedure consolidates at "
+                       "the pre-shear stress, not at each test's: match the density with "
+                       'shear.procedure = "direct", or remove the key')
+    stress = target.bulk_density_normal_stress_pa
+    low, high = min(shear.normal_stresses), max(shear.normal_stresses)
+    if stress is not None and not low <= stress <= high:
+        raise _Invalid("target.bulk_density_normal_stress_pa", f"{_show(stress)} Pa is outside "
+                       f"shear.normal_stresses ({_show(low)} to {_show(high)} Pa), where the "
+                       "tests measure the density: measure there, or add that normal stress")
+
+
 _SE_OF = {  # a standard error's key: the key of the value it is the error of
     "phi_se_deg": "phi_deg", "c_se_pa": "c_pa",
     "residual_phi_se_deg": "residual_phi_deg", "residual_c_se_pa": "residual_c_pa",
     **{se: value for value, _, se in LOCUS_TARGET_KEYS.values()},
+    "bulk_density_se_kg_m3": "bulk_density_kg_m3",
 }
 
 

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from yadecal.calibration.density_model import WithDensity, fit_density_model, line_density
 from yadecal.calibration.journal import Journal
 from yadecal.calibration.locus_model import (
     NEEDS_PRESHEAR,
@@ -34,7 +35,7 @@ Evaluate = Callable[..., Sequence[Any]]
 """evaluate(points) measures the config's own line at each point; evaluate(points, replicates)
 measures replicate r >= 1 with the r-th next block of seeds (shear.seed + r * repeats, ...)."""
 
-Model = LocalFit | StackedFit | LocusFit
+Model = LocalFit | StackedFit | LocusFit | WithDensity
 
 
 class CalibrationError(RuntimeError):
@@ -71,6 +72,16 @@ class Measurement:
             (float(t["normal_stress_pa"]), float(t[key]))
             for t in self.tests
             if t.get("status") == "ok" and t.get(key) is not None and math.isfinite(t[key])
+        ]
+
+    def densities(self) -> list[tuple[float, float]]:
+        """(sigma, bulk density after consolidation) of the successful tests that report one
+        (a journal of an earlier version holds none)."""
+        return [
+            (float(t["normal_stress_pa"]), float(t["bulk_density_kg_m3"]))
+            for t in self.tests
+            if t.get("status") == "ok" and t.get("bulk_density_kg_m3") is not None
+            and math.isfinite(t["bulk_density_kg_m3"])
         ]
 
     def preshears(self) -> dict[str, float]:
@@ -151,6 +162,7 @@ class Evidence:
         self.stresses: list[float] = []  # normal stresses of one line, for planning tests
         # Jenike pre-shears by key: the scaled point of the first line that used it, its tau
         self.preshears: dict[str, tuple[np.ndarray, float]] = {}
+        self.densities: tuple[list, list, list] = ([], [], [])  # u, sigma, density per test
         self.lines_at: dict[tuple, int] = {}  # lines measured per point (its next replicate)
         self.points: list[dict[str, float]] = []  # of every line measured, in order
         self.spent = 0
@@ -222,6 +234,9 @@ class Evidence:
                 rows_tau.append(tau)
         for key, tau in m.preshears().items():
             self.preshears.setdefault(key, (u, tau))
+        for sigma, density in m.densities():
+            for rows, value in zip(self.densities, (u, sigma, density), strict=True):
+                rows.append(value)
         if not self.stresses:
             self.stresses = sorted({sigma for sigma, _ in m.strengths(self.problem.strength)})
         key = point_key(line.point)
@@ -287,6 +302,15 @@ class Evidence:
             for u, sigma, tau in self.rows.values()
         )
         line = fits[0] if len(fits) == 1 else StackedFit(fits)
+        model = self._with_locus(line, center, locality)
+        return model if self.problem.target.density is None else WithDensity(
+            model, self._density_fit(center, locality))
+
+    def _cohesive(self) -> tuple[int, ...]:
+        return tuple(i for i, name in enumerate(self.names) if name in COHESION_PARAMETERS)
+
+    def _with_locus(self, line, center: np.ndarray, locality: float):
+        """The line model, with the target's yield-locus values when it names some."""
         names = tuple(t.name for t in self.problem.target.locus)
         if not names:
             return line
@@ -298,9 +322,19 @@ class Evidence:
                 'test reported one: set shear.procedure = "jenike"'
             )
         us, taus = zip(*self.preshears.values(), strict=True)
-        cohesive = tuple(i for i, name in enumerate(self.names) if name in COHESION_PARAMETERS)
-        preshear = fit_preshear_model(np.array(us), np.array(taus), center, cohesive, locality)
+        preshear = fit_preshear_model(np.array(us), np.array(taus), center, self._cohesive(),
+                                      locality)
         return LocusFit(line, preshear, names, self.problem.preshear_normal_stress_pa)
+
+    def _density_fit(self, center: np.ndarray, locality: float):
+        u, sigma, density = self.densities
+        if not density:
+            raise CalibrationError(
+                "the target names the bulk density, but no test reported one (a journal of "
+                "an earlier version holds none): measure the lines again in a new --out")
+        return fit_density_model(np.array(u), np.array(sigma), np.array(density), center,
+                                 self.problem.target.density.normal_stress_pa,
+                                 self._cohesive(), locality)
 
     def line_values(self, m: Measurement) -> np.ndarray:
         """The target's values on the line's own fit: (phi, c) of each strength, then its
@@ -320,4 +354,7 @@ class Evidence:
                 tuple(t.name for t in locus), self.problem.preshear_normal_stress_pa,
                 float(np.mean(taus)), m.phi_deg, m.c_pa,
             ) if taus else [math.nan] * len(locus))
+        if self.problem.target.density is not None:
+            values.append(line_density(m.densities(),
+                                       self.problem.target.density.normal_stress_pa)[0])
         return np.array(values)

@@ -88,6 +88,9 @@ class ResolvedTarget:
         """target.json: the target as used, its source and, for a lab file, its fits."""
         target = self.config.target
         data = _as_used(target)
+        if target.bulk_density_kg_m3 is not None:
+            data["bulk_density_normal_stress_pa"] = target.density_stress(
+                self.config.shear.normal_stresses)
         data["source"] = ({"kind": "typed"} if self.lab_file is None else {
             "kind": self.lab_key, "file": str(self.lab_file), "n_tests": self.n_tests,
             "n_samples": self.n_samples})
@@ -107,6 +110,8 @@ def _as_used(target: TargetSection) -> dict:
         unused |= {key for key in asdict(target) if key.startswith("residual_")}
     unused |= {se for value, _, se in LOCUS_TARGET_KEYS.values()
                if getattr(target, value) is None}
+    if target.bulk_density_kg_m3 is None:
+        unused |= {key for key in asdict(target) if key.startswith("bulk_density_")}
     return {key: value for key, value in asdict(target).items()
             if value is not None and key not in unused}
 

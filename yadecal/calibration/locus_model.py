@@ -20,11 +20,13 @@ from scipy.linalg import block_diag
 from yadecal.calibration.model import (
     LOCALITY,
     MIN_SPREAD,
+    DerivedMaps,
     LocalFit,
     StackedFit,
     locality_weight,
-    sandwich,
     weighted_fit,
+    weighted_spread,
+    with_rows,
 )
 from yadecal.line.yield_locus import mohr_evaluation
 
@@ -98,13 +100,9 @@ class PreshearFit:
         return linear
 
     def covariance_with(self, u_rows) -> np.ndarray:
-        gram, meat = self.gram.copy(), self.meat.copy()
-        for u in u_rows:
-            row = self.row(u)
-            weight = locality_weight(self._moved(np.asarray(u) - self.center))[0]
-            gram += weight * np.outer(row, row)
-            meat += weight**2 * np.outer(row, row)
-        return sandwich(gram, meat, self.noise_sd_pa**2)
+        weights = [locality_weight(self._moved(np.asarray(u) - self.center))[0] for u in u_rows]
+        return with_rows(self.gram, self.meat, [self.row(u) for u in u_rows], weights,
+                         self.noise_sd_pa**2)
 
     def _moved(self, du: np.ndarray) -> np.ndarray:
         du = np.array(du, dtype=float)
@@ -126,7 +124,7 @@ def fit_preshear_model(u: np.ndarray, tau: np.ndarray, center: np.ndarray,
     weights = locality_weight(du, locality)
     columns: list[int] = []
     for j in range(u.shape[1]):
-        if j in ignored or _spread(u[:, j], weights) <= MIN_SPREAD:
+        if j in ignored or weighted_spread(u[:, j], weights) <= MIN_SPREAD:
             continue
         x = np.column_stack([np.ones(len(tau)), du[:, [*columns, j]]]) * np.sqrt(weights)[:, None]
         if np.linalg.matrix_rank(x) == len(columns) + 2:
@@ -138,12 +136,7 @@ def fit_preshear_model(u: np.ndarray, tau: np.ndarray, center: np.ndarray,
                        math.sqrt(variance), dof, tuple(ignored))
 
 
-def _spread(values: np.ndarray, weights: np.ndarray) -> float:
-    mean = np.average(values, weights=weights)
-    return math.sqrt(np.average((values - mean) ** 2, weights=weights))
-
-
-class LocusFit:
+class LocusFit(DerivedMaps):
     """The line model (a LocalFit, or a StackedFit with the residual line) with the locus
     values appended to its macros: (phi, c, ..., then `names`).  Coefficients are the line
     model's, then the pre-shear model's; the two are fitted to different measurements and taken
@@ -195,10 +188,6 @@ class LocusFit:
             derived = np.hstack([derived, np.outer(gradient[:, 2], self.preshear.row(u))])
         return np.vstack([padded, derived])
 
-    def macro_se(self, u) -> np.ndarray:
-        gradient = self.macro_gradient(u)
-        return np.sqrt(np.clip(np.diag(gradient @ self.covariance @ gradient.T), 0.0, None))
-
     def jacobian_maps(self) -> tuple[np.ndarray, ...]:
         """The line's maps, then one per locus value: the chain rule at the centre."""
         _, _, gradient = self._at(self.center)
@@ -212,21 +201,6 @@ class LocusFit:
                    + (gradient[i, 2] * tau_map if self.preshear is not None else 0.0)
                    for i in range(len(self.names))]
         return (*line_maps, *derived)
-
-    def jacobian(self) -> np.ndarray:
-        jacobian = np.full((len(self.macros(self.center)), self.n_parameters), np.nan)
-        for row, linear in enumerate(self.jacobian_maps()):
-            jacobian[row, list(self.columns)] = linear @ self.coefficients
-        return jacobian
-
-    def jacobian_se(self, covariance: np.ndarray | None = None) -> np.ndarray:
-        covariance = self.covariance if covariance is None else covariance
-        maps = self.jacobian_maps()
-        se = np.full((len(maps), self.n_parameters), np.nan)
-        for row, linear in enumerate(maps):
-            se[row, list(self.columns)] = np.sqrt(
-                np.clip(np.diag(linear @ covariance @ linear.T), 0.0, None))
-        return se
 
     @property
     def coefficients(self) -> np.ndarray:

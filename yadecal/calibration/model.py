@@ -202,6 +202,45 @@ class StackedFit:
         return block_diag(*[f.covariance_with(u_rows, sigma_rows) for f in self.fits])
 
 
+class DerivedMaps:
+    """The standard errors and Jacobian of a model that appends values derived from a line
+    model (yield locus, density): from its macro_gradient, jacobian_maps and covariance."""
+
+    def macro_se(self, u) -> np.ndarray:
+        gradient = self.macro_gradient(u)
+        return np.sqrt(np.clip(np.diag(gradient @ self.covariance @ gradient.T), 0.0, None))
+
+    def jacobian(self) -> np.ndarray:
+        jacobian = np.full((len(self.macros(self.center)), self.n_parameters), np.nan)
+        for row, linear in enumerate(self.jacobian_maps()):
+            jacobian[row, list(self.columns)] = linear @ self.coefficients
+        return jacobian
+
+    def jacobian_se(self, covariance: np.ndarray | None = None) -> np.ndarray:
+        covariance = self.covariance if covariance is None else covariance
+        maps = self.jacobian_maps()
+        se = np.full((len(maps), self.n_parameters), np.nan)
+        for row, linear in enumerate(maps):
+            se[row, list(self.columns)] = np.sqrt(
+                np.clip(np.diag(linear @ covariance @ linear.T), 0.0, None))
+        return se
+
+
+def with_rows(gram: np.ndarray, meat: np.ndarray, rows, weights, variance: float) -> np.ndarray:
+    """The sandwich covariance of a locality-weighted fit once design `rows` with locality
+    `weights` are added (same noise): what more tests would leave of its uncertainty."""
+    gram, meat = gram.copy(), meat.copy()
+    for row, weight in zip(rows, weights, strict=True):
+        gram += weight * np.outer(row, row)
+        meat += weight**2 * np.outer(row, row)
+    return sandwich(gram, meat, variance)
+
+
+def weighted_spread(values: np.ndarray, weights: np.ndarray) -> float:
+    mean = np.average(values, weights=weights)
+    return math.sqrt(np.average((values - mean) ** 2, weights=weights))
+
+
 def locality_weight(du: np.ndarray, locality: float = LOCALITY) -> np.ndarray:
     return np.exp(-0.5 * np.sum(np.atleast_2d(du) ** 2, axis=-1) / locality**2)
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from yadecal.calibration.calibrator import NOISE_SIGMAS, Measurement
+from yadecal.calibration.density_model import line_density
 from yadecal.calibration.locus_model import NEEDS_PRESHEAR, LocusFit, fit_preshear_model
 from yadecal.calibration.model import StackedFit, fit_local_model
 from yadecal.calibration.problem import Problem
@@ -94,8 +95,20 @@ def _pilot_fit(pilot: list[Measurement], strength: str):
 
 
 def _pilot_se(problem: Problem, pilot: list[Measurement], fits: list) -> np.ndarray:
-    """Standard errors of the target's values on the pilot's model: its lines, and the
-    yield-locus values through the pilot's pre-shears."""
+    """Standard errors of the target's values on the pilot's model: its lines, the
+    yield-locus values through the pilot's pre-shears, and the density of its tests."""
+    se = _pilot_line_se(problem, pilot, fits)
+    density = problem.target.density
+    if density is None:
+        return se
+    tests = [pair for m in pilot for pair in m.densities()]
+    if len(tests) < 3:
+        raise PlanError(f"the target names the bulk density, but {len(tests)} pilot tests "
+                        "reported one; a plan needs 3")
+    return np.append(se, line_density(tests, density.normal_stress_pa)[1])
+
+
+def _pilot_line_se(problem: Problem, pilot: list[Measurement], fits: list) -> np.ndarray:
     line = fits[0] if len(fits) == 1 else StackedFit(tuple(fits))
     names = tuple(t.name for t in problem.target.locus)
     if not names:

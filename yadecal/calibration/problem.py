@@ -111,10 +111,28 @@ class LocusTarget:
 
 
 @dataclass(frozen=True)
+class DensityTarget:
+    """The bulk density after consolidation at one normal stress, to match: the calibrator
+    models it from every test's density (density_model)."""
+
+    value: float  # kg/m3
+    tolerance: float
+    normal_stress_pa: float
+    se: float = 0.0
+
+    def __post_init__(self):
+        if not (self.value > 0 and self.tolerance > 0 and self.normal_stress_pa > 0):
+            raise ValueError("a density target needs a positive value, tolerance and stress")
+
+
+DENSITY = "bulk density"  # its name among a target's values; unit kg/m3, stage "phi"
+
+
+@dataclass(frozen=True)
 class Target:
     """The line to match; `residual`, when given, is the residual line to match as well (the
     peak's own strength is the problem's `strength`, then "peak"), and `locus` the values of
-    the Jenike yield locus to match as well."""
+    the Jenike yield locus to match as well, and `density` the bulk density (last)."""
 
     phi_deg: float
     c_pa: float
@@ -125,13 +143,15 @@ class Target:
     c_se_pa: float = 0.0
     locus: tuple[LocusTarget, ...] = ()
     phi_c_cov_deg_pa: float = 0.0  # Cov(phi, c) of the measured line (a lab line's fit)
+    density: DensityTarget | None = None
 
     def __post_init__(self):
         if not (self.phi_tol_deg > 0 and self.c_tol_pa > 0):
             raise ValueError("tolerances must be positive")
         if self.residual is not None and (self.residual.residual is not None
-                                          or self.residual.locus):
-            raise ValueError("a residual target has no residual or yield locus of its own")
+                                          or self.residual.locus or self.residual.density):
+            raise ValueError("a residual target has no residual, yield locus or density of "
+                             "its own")
         names = [t.name for t in self.locus]
         if len(set(names)) != len(names):
             raise ValueError(f"yield-locus targets must be unique: {names}")
@@ -141,38 +161,47 @@ class Target:
 
     @property
     def names(self) -> tuple[str, ...]:
-        """Every matched value, in the goal's order: phi, c, residual ones, locus ones."""
+        """Every matched value, in the goal's order: phi, c, residual ones, locus ones, the
+        density."""
         lines = [("phi", "c"), ("residual phi", "residual c")][:len(self.lines())]
         return tuple(name for pair in lines for name in pair) + tuple(
-            t.name for t in self.locus)
+            t.name for t in self.locus) + self._density((DENSITY,))
 
     @property
     def units(self) -> tuple[str, ...]:
         return ("deg", "Pa") * len(self.lines()) + tuple(
-            LOCUS_MACROS[t.name][0] for t in self.locus)
+            LOCUS_MACROS[t.name][0] for t in self.locus) + self._density(("kg/m3",))
 
     @property
     def groups(self) -> tuple[str, ...]:
-        """"phi" or "c" for every value: the stage of a staged calibration that matches it."""
+        """"phi" or "c" for every value: the stage of a staged calibration that matches it
+        (the density is the packing's, set before any bond forms)."""
         return ("phi", "c") * len(self.lines()) + tuple(
-            LOCUS_MACROS[t.name][1] for t in self.locus)
+            LOCUS_MACROS[t.name][1] for t in self.locus) + self._density(("phi",))
 
     @property
     def goal(self) -> np.ndarray:
-        """phi and c of every line, then the locus values, in order."""
+        """phi and c of every line, then the locus values, then the density, in order."""
         return np.array([v for t in self.lines() for v in (t.phi_deg, t.c_pa)]
-                        + [t.value for t in self.locus])
+                        + [t.value for t in self.locus]
+                        + ([self.density.value] if self.density else []))
 
     @property
     def tolerance(self) -> np.ndarray:
         return np.array([v for t in self.lines() for v in (t.phi_tol_deg, t.c_tol_pa)]
-                        + [t.tolerance for t in self.locus])
+                        + [t.tolerance for t in self.locus]
+                        + ([self.density.tolerance] if self.density else []))
 
     @property
     def uncertainty(self) -> np.ndarray:
         """Standard error of every goal value, in the goal's order."""
         return np.array([v for t in self.lines() for v in (t.phi_se_deg, t.c_se_pa)]
-                        + [t.se for t in self.locus])
+                        + [t.se for t in self.locus]
+                        + ([self.density.se] if self.density else []))
+
+    def _density(self, values: tuple) -> tuple:
+        """`values` when the target has a density, else nothing."""
+        return values if self.density is not None else ()
 
     @property
     def covariance(self) -> np.ndarray:

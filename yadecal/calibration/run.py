@@ -26,7 +26,7 @@ from yadecal.calibration.card import write_card
 from yadecal.calibration.journal import Journal
 from yadecal.calibration.plan import PILOT_LINES, Plan, duration, make_plan
 from yadecal.calibration.plots import plot_convergence, plot_sensitivity
-from yadecal.calibration.problem import LocusTarget, point_key
+from yadecal.calibration.problem import DensityTarget, LocusTarget, point_key
 from yadecal.calibration.reach import BoundLine, Reach, bound_points, estimate_reach
 from yadecal.calibration.report import FinalLines, core_hours, plot_final_lines, write_summary
 from yadecal.calibration.sensitivity import Sensitivity, study
@@ -136,6 +136,11 @@ def problem_of(config: Config) -> Problem:
                 LocusTarget(name, *(getattr(target, key) for key in keys))
                 for name, keys in target.locus_keys().items()
             ),
+            density=DensityTarget(
+                target.bulk_density_kg_m3, target.bulk_density_tol_kg_m3,
+                target.density_stress(config.shear.normal_stresses),
+                target.bulk_density_se_kg_m3,
+            ) if target.bulk_density_kg_m3 is not None else None,
         ),
         method=calibration.method,
         width=calibration.width,

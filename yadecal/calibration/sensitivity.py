@@ -21,14 +21,17 @@ from itertools import combinations
 
 import numpy as np
 
+from yadecal.calibration.density_model import fit_density_model
 from yadecal.calibration.evidence import Measurement
-from yadecal.calibration.problem import Problem
+from yadecal.calibration.model import sandwich
+from yadecal.calibration.problem import DENSITY, Problem
 from yadecal.calibration.reach import BoundLine
 from yadecal.line.fitting import FitError, LineFit, fit_failure_line
 
 SIGNIFICANT = 2.0  # standard errors: an effect beyond this is measured
 TRADE_OFF_COSINE = 0.95  # effects this parallel (in standard errors) cannot be told apart
 VALUES = {"peak": ("phi_deg", "c_pa"), "residual": ("residual_phi_deg", "residual_c_pa")}
+DENSITY_VALUE = "bulk_density_kg_m3"
 
 
 @dataclass(frozen=True)
@@ -55,6 +58,7 @@ class Sensitivity:
     noise_per_test_pa: dict[str, float]  # by strength, pooled over every line
     lines: int
     tests: int
+    density_noise_kg_m3: float | None = None  # of one test's density, pooled likewise
 
     def recommendation(self) -> dict:
         move = [p for p in self.parameters
@@ -85,7 +89,7 @@ class Sensitivity:
             cells = []
             for value, unit in zip(self.values, self.units, strict=True):
                 e = self.effects[p][value]
-                spec = ".2f" if unit == "deg" else ".3g"
+                spec = {"deg": ".2f", "kg/m3": ".1f"}.get(unit, ".3g")
                 tol = f" ({e.per_tolerance:+.1f} tol)" if e.per_tolerance is not None else ""
                 mark = "*" if e.significant else " "
                 cells.append(f"{e.estimate:+{spec}} +/- {e.se:{spec}}{tol}{mark}".rjust(32))
@@ -108,13 +112,15 @@ class Sensitivity:
                         for p, by_value in self.effects.items()},
             "units": dict(zip(self.values, self.units, strict=True)),
             "noise_per_test_pa": self.noise_per_test_pa,
+            "density_noise_per_test_kg_m3": self.density_noise_kg_m3,
             "lines": self.lines, "tests": self.tests,
             "recommendation": self.recommendation(),
         }
 
 
 TARGET_NAMES = {"phi_deg": "phi", "c_pa": "c", "residual_phi_deg": "residual phi",
-                "residual_c_pa": "residual c"}  # value key -> its name in the Target
+                "residual_c_pa": "residual c",
+                DENSITY_VALUE: DENSITY}  # value key -> its name in the Target
 
 
 @dataclass(frozen=True)
@@ -182,6 +188,44 @@ def study(problem: Problem, pilot: list[Measurement], bounds: list[BoundLine]) -
                 by_value[name] = Effect(b - a, math.hypot(a_se, b_se),
                                         (b - a) / tol if tol else None)
         effects[parameter.name] = by_value
+    density = _density_effects(problem, groups, tolerance)
+    if density is not None:
+        values, units = (*values, DENSITY_VALUE), (*units, "kg/m3")
+        for parameter in problem.parameters:
+            effects[parameter.name][DENSITY_VALUE] = density[0][parameter.name]
     tests = sum(m.n_tests for group in groups.values() for m in group)
     return Sensitivity(tuple(p.name for p in problem.parameters), values, units, effects,
-                       noise, len(pilot) + len(bounds), tests)
+                       noise, len(pilot) + len(bounds), tests,
+                       None if density is None else density[1])
+
+
+def _density_effects(problem: Problem, groups: dict[tuple, list[Measurement]],
+                     tolerance: dict[str, float]) -> tuple[dict[str, Effect], float] | None:
+    """Each parameter's effect on the bulk density at the target's normal stress (the lowest
+    of the tests without a density target), and the noise of one test's density pooled over
+    every line; None when the tests report no density."""
+    tests = {key: [pair for m in group for pair in m.densities()] for key, group in groups.items()}
+    if not tests[("start",)]:
+        return None
+    target = problem.target.density
+    sigma_0 = target.normal_stress_pa if target else min(s for s, _ in tests[("start",)])
+    fits = {key: fit_density_model(np.zeros((len(pairs), 1)), *np.array(pairs).T,
+                                   np.zeros(1), sigma_0)
+            for key, pairs in tests.items() if pairs}
+    dof = sum(max(fit.dof, 0.0) for fit in fits.values())
+    noise = (math.sqrt(sum(fit.noise_sd**2 * max(fit.dof, 0.0) for fit in fits.values()) / dof)
+             if dof > 0 else math.nan)
+
+    def at(key: tuple) -> tuple[float, float]:
+        fit = fits.get(key, fits[("start",)])
+        row = fit.row(np.zeros(1))
+        return fit.predict(np.zeros(1)), noise * math.sqrt(
+            float(row @ sandwich(fit.gram, fit.meat, 1.0) @ row))
+
+    effects = {}
+    for parameter in problem.parameters:
+        (low, low_se), (high, high_se) = (at((parameter.name, side)) for side in ("min", "max"))
+        tol = tolerance.get(DENSITY)
+        effects[parameter.name] = Effect(high - low, math.hypot(low_se, high_se),
+                                         (high - low) / tol if tol else None)
+    return effects, noise

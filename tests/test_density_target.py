@@ -1,0 +1,161 @@
+"""A bulk-density target beside the peak and residual lines (issue 31, items 2 and 3).
+
+Without YADE: the density model on exact data, the target's values, the config keys, and the
+calibrator on a TEST DOUBLE (yadecal/testing/packing.py) whose lines see friction and rolling
+resistance only in one combination, which the density separates.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+import yadecal.testing.packing as packing
+from tests.test_config import MINIMAL
+from yadecal.calibration.calibrator import Status, calibrate
+from yadecal.calibration.density_model import fit_density_model, line_density
+from yadecal.calibration.evidence import Measurement
+from yadecal.calibration.problem import DENSITY, DensityTarget, Target
+from yadecal.calibration.reach import BoundLine
+from yadecal.calibration.run import problem_of
+from yadecal.calibration.sensitivity import study
+from yadecal.config import load_config
+from yadecal.schema import ConfigError
+
+CALIBRATION = """
+[target]
+phi_deg = 30
+c_pa = 0
+phi_tol_deg = 1
+c_tol_pa = 100
+bulk_density_kg_m3 = 1500
+bulk_density_tol_kg_m3 = 10
+{extra}
+
+[calibration.parameters.friction_deg]
+start = 25
+min = 10
+max = 40
+"""
+
+
+def test_the_density_model_reads_exact_data_at_the_target_stress_and_ignores_cohesion():
+    rng = np.random.default_rng(3)
+    u = rng.uniform(0.3, 0.7, size=(40, 2))
+    sigma = rng.choice([10e3, 20e3, 40e3], size=40)
+    density = 1500.0 + 80.0 * (u[:, 0] - 0.5) + 2e-3 * (sigma - 10e3)
+    u[:, 1] = rng.uniform(0, 1, size=40)  # cohesion: no effect on a consolidated packing
+    fit = fit_density_model(u, sigma, density, np.array([0.5, 0.5]), 10e3, ignored=(1,),
+                            locality=10.0)
+    assert fit.columns == (0,)
+    assert fit.predict(np.array([0.5, 0.9])) == pytest.approx(1500.0, abs=1e-6)
+    assert fit.slope_map(2) @ fit.coefficients == pytest.approx([80.0, 0.0], abs=1e-6)
+
+
+def test_tests_that_shared_one_consolidation_count_once():
+    """The same packing continued at three cohesions: one density, not three."""
+    u = np.array([[0.5, c] for c in (0.1, 0.5, 0.9)] * 2)
+    sigma = np.repeat([10e3, 20e3], 3)
+    density = np.repeat([1500.0, 1510.0], 3)
+    fit = fit_density_model(u, sigma, density, np.array([0.5, 0.5]), 10e3, ignored=(1,))
+    assert len(fit.gram) == 2 and fit.gram[0, 0] == pytest.approx(2.0)
+
+
+def test_a_line_density_has_the_spread_of_its_tests():
+    value, se = line_density([(10e3, 1500.0), (10e3, 1504.0), (10e3, 1496.0)], 10e3)
+    assert value == pytest.approx(1500.0)
+    assert se == pytest.approx(4.0 / np.sqrt(3))
+
+
+def test_the_density_is_the_last_value_of_a_target():
+    target = Target(30.0, 0.0, 1.0, 100.0, density=DensityTarget(1500.0, 10.0, 1e4, se=3.0))
+    assert target.names == ("phi", "c", DENSITY)
+    assert target.units == ("deg", "Pa", "kg/m3")
+    assert list(target.goal) == [30.0, 0.0, 1500.0]
+    assert list(target.tolerance) == [1.0, 100.0, 10.0]
+    assert list(target.uncertainty) == [0.0, 0.0, 3.0]
+
+
+def test_the_config_reads_the_density_at_the_lowest_stress_unless_told(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text(MINIMAL + CALIBRATION.format(extra=""))
+    assert problem_of(load_config(path)).target.density == DensityTarget(1500.0, 10.0, 10e3)
+    path.write_text(MINIMAL + CALIBRATION.format(extra="bulk_density_normal_stress_pa = 2e4\n"
+                                                       "bulk_density_se_kg_m3 = 4"))
+    assert problem_of(load_config(path)).target.density == DensityTarget(1500.0, 10.0, 2e4,
+                                                                          4.0)
+
+
+def test_the_jenike_procedure_refuses_a_density_target(tmp_path):
+    path = tmp_path / "c.toml"
+    jenike = MINIMAL.replace("displacement = 0.002", 'displacement = 0.002\nprocedure = '
+                             '"jenike"\npreshear_normal_stress = 40e3')
+    path.write_text(jenike + CALIBRATION.format(extra=""))
+    with pytest.raises(ConfigError, match="target.bulk_density_kg_m3.*pre-shear stress"):
+        load_config(path)
+
+
+def _run(start: dict, with_density: bool):
+    saved = packing.START
+    packing.START = start
+    try:
+        return calibrate(packing.packing_problem(with_density=with_density),
+                         packing.PackingShearDouble())
+    finally:
+        packing.START = saved
+
+
+def test_the_density_identifies_friction_and_rolling_that_the_lines_trade_off():
+    outcome = _run(packing.START, with_density=False)
+    reports = {r.name: r for r in outcome.identification.parameters}
+    assert not reports["friction_deg"].identified and not reports["rolling_eta"].identified
+    assert "rolling_eta" in reports["friction_deg"].note
+    assert reports["cohesion"].identified
+    starts = [dict(zip(packing.TRUTH, values, strict=True))
+              for values in itertools.product((12.0, 28.0), (0.05, 0.2), (2e4, 1.8e5))]
+    covered = dict.fromkeys(packing.TRUTH, 0)
+    for start in starts:
+        outcome = _run(start, with_density=True)
+        assert outcome.status is Status.CONVERGED, outcome.message
+        for report in outcome.identification.parameters:
+            assert report.identified, (start, report)
+            covered[report.name] += report.low <= packing.TRUTH[report.name] <= report.high
+    # 95% intervals: at most two of eight starts may miss (binomial p = 0.008 at 95%)
+    assert min(covered.values()) >= 6, covered
+
+
+def _sensitivity(densities: bool):
+    """The study of the packing double's three parameters, its tests with or without their
+    densities."""
+    problem = packing.packing_problem()
+    double = packing.PackingShearDouble()
+
+    def measured(point: dict, replicate: int) -> Measurement:
+        line = double.line(point, replicate)
+        tests = tuple(t if densities else {k: v for k, v in t.items() if "density" not in k}
+                      for t in line.tests)
+        return Measurement(line.phi_deg, line.c_pa, line.phi_se_deg, line.c_se_pa,
+                           line.n_tests, tests)
+
+    start = {p.name: p.start for p in problem.parameters}
+    pilot = [measured(start, r) for r in (0, 1)]
+    bounds = [BoundLine(p, side, measured(start | {p.name: getattr(p, side)}, 2))
+              for p in problem.parameters for side in ("min", "max")]
+    return study(problem, pilot, bounds)
+
+
+def test_the_sensitivity_study_measures_the_density_and_it_breaks_the_trade_off():
+    with_density = _sensitivity(densities=True)
+    assert with_density.values[-1] == "bulk_density_kg_m3"
+    friction = with_density.effects["friction_deg"]["bulk_density_kg_m3"]
+    assert friction.estimate == pytest.approx(-6.0 * 40, abs=4 * friction.se)
+    assert friction.significant and friction.per_tolerance == pytest.approx(friction.estimate / 5)
+    assert with_density.effects["cohesion"]["bulk_density_kg_m3"].significant is False
+    assert with_density.density_noise_kg_m3 == pytest.approx(packing.DENSITY_NOISE, rel=0.4)
+    assert with_density.recommendation()["trade_offs"] == []
+    lines_only = _sensitivity(densities=False)
+    assert "bulk_density_kg_m3" not in lines_only.values
+    assert [pair["parameters"] for pair in lines_only.recommendation()["trade_offs"]] == [
+        ["friction_deg", "rolling_eta"]]
