@@ -28,7 +28,7 @@ from pathlib import Path
 
 from yadecal.config import Config, parse_config
 from yadecal.sim.runner import SCRIPT_FILE
-from yadecal.sim.store import RESULT_FILE, SAMPLES, RunStore, json_safe
+from yadecal.sim.store import RESULT_FILE, RunStore, StoreKind, json_safe
 
 ROOT = Path(__file__).resolve().parent.parent
 CAMPAIGNS = ROOT / "campaigns"
@@ -242,7 +242,7 @@ def sample_runs(store: RunStore) -> list[dict]:
     written just before YADE starts and the result just after it exits.
     """
     runs = []
-    for directory, result in store.results(SAMPLES):
+    for directory, result in store.results(StoreKind.SAMPLES):
         seconds = result.get("wall_time_s")
         script = directory / SCRIPT_FILE
         if seconds is None and script.exists():

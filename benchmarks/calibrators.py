@@ -73,7 +73,7 @@ from yadecal.calibration.journal import Journal
 from yadecal.calibration.run import YadeEvaluator, problem_of, run_pilot
 from yadecal.config import load_config
 from yadecal.sim.executors import LocalExecutor
-from yadecal.sim.store import SAMPLES, RunStore, write_atomic
+from yadecal.sim.store import RunStore, StoreKind, write_atomic
 
 NAME = "calibrators"
 METHODS = ("yadecal", "nelder-mead", "cma", "grainlearning")
@@ -134,7 +134,7 @@ class Counter:
 
     @property
     def samples(self) -> int:
-        return len(self.store.results(SAMPLES))
+        return len(self.store.results(StoreKind.SAMPLES))
 
     def first_success(self) -> dict | None:
         return next((e for e in self.trace if e["score"] <= 1.0), None)

@@ -19,7 +19,7 @@ from benchmarks import benchlib
 from yadecal.line.fitting import fit_failure_line
 from yadecal.sim.analysis import read_force_log
 from yadecal.sim.peak import ESTIMATORS
-from yadecal.sim.store import TESTS, RunStore, read_json
+from yadecal.sim.store import RunStore, StoreKind, read_json
 
 NAME = "peak_estimators"
 BOOTSTRAP = 2000
@@ -29,7 +29,7 @@ WINDOWS = (0.05, 0.1, 0.25, 0.5, 1.0)  # travel windows of the smoothed estimato
 def tests_of(directory: Path) -> list[dict]:
     """Every successful test of DIR's run store with its force log and mean diameter."""
     tests = []
-    for run_dir, result in RunStore.of_output(directory).results(TESTS):
+    for run_dir, result in RunStore.of_output(directory).results(StoreKind.TESTS):
         if result.get("status") != "ok":
             continue
         scene = read_json(run_dir / "scene.json")

@@ -30,7 +30,7 @@ from yadecal.config import load_config
 from yadecal.line.failure_line import run_failure_line
 from yadecal.sim.executors import LocalExecutor
 from yadecal.sim.runner import SCRIPT_FILE
-from yadecal.sim.store import RESULT_FILE, TESTS, RunStore, read_json
+from yadecal.sim.store import RESULT_FILE, RunStore, StoreKind, read_json
 
 NAME = "quasistatic"
 VELOCITY = re.compile(r"^VELOCITY = (.+?)\s*(#.*)?$", re.MULTILINE)
@@ -39,7 +39,7 @@ VELOCITY = re.compile(r"^VELOCITY = (.+?)\s*(#.*)?$", re.MULTILINE)
 def collect(directory: Path) -> list[tuple[dict, Path]]:
     """Test results below an output directory, once per run key."""
     found, seen = [], set()
-    runs = RunStore.of_output(directory).results(TESTS) or [
+    runs = RunStore.of_output(directory).results(StoreKind.TESTS) or [
         (path.parent, read_json(path)) for path in sorted(directory.rglob(RESULT_FILE))]
     for run_dir, result in runs:
         if "inertial_number" not in result:

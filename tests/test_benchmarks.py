@@ -21,7 +21,7 @@ from yadecal.config import ConfigError, load_config
 from yadecal.line.fitting import fit_failure_line
 from yadecal.sim import runner
 from yadecal.sim.runner import SCRIPT_FILE
-from yadecal.sim.store import RESULT_FILE, SAMPLES, TESTS, RunStore, write_json_atomic
+from yadecal.sim.store import RESULT_FILE, RunStore, StoreKind, write_json_atomic
 
 MODULES = ("benchlib", "calibration_noise", "calibration_width", "calibrators",
            "common_consolidation",
@@ -35,7 +35,9 @@ def tiny():
     return load_config(benchlib.TINY)
 
 
-def store_result(store: RunStore, kind: str, key: str, result: dict, script: str = "") -> Path:
+def store_result(
+    store: RunStore, kind: StoreKind, key: str, result: dict, script: str = ""
+) -> Path:
     directory = store.fresh_directory(kind, key)
     if script:
         (directory / SCRIPT_FILE).write_text(script)
@@ -98,11 +100,11 @@ def test_command_line_names_a_module_run(monkeypatch):
 
 def test_sample_runs_from_results_or_file_times(tmp_path):
     store = RunStore(tmp_path / "runs")
-    store_result(store, SAMPLES, "a", {"status": "ok", "wall_time_s": 4.0})
-    late = store_result(store, SAMPLES, "b", {"status": "ok"}, script="x")
+    store_result(store, StoreKind.SAMPLES, "a", {"status": "ok", "wall_time_s": 4.0})
+    late = store_result(store, StoreKind.SAMPLES, "b", {"status": "ok"}, script="x")
     os.utime(late / SCRIPT_FILE, (1000.0, 1000.0))
     os.utime(late / RESULT_FILE, (1012.5, 1012.5))
-    store_result(store, TESTS, "t", {"status": "ok", "wall_time_s": 9.0})
+    store_result(store, StoreKind.TESTS, "t", {"status": "ok", "wall_time_s": 9.0})
     assert benchlib.sample_runs(store) == [
         {"key": "a", "status": "ok", "wall_time_s": 4.0},
         {"key": "b", "status": "ok", "wall_time_s": 12.5},
@@ -121,12 +123,12 @@ def test_quasistatic_reads_an_output_directory(tmp_path, tiny):
 
     store = RunStore.of_output(tmp_path)
     for key, sigma, inertial in (("k1", 10e3, 2e-3), ("k2", 30e3, 1e-3)):
-        store_result(store, TESTS, key, {
+        store_result(store, StoreKind.TESTS, key, {
             "key": key, "status": "ok", "normal_stress_pa": sigma, "seed": 1,
             "inertial_number": inertial, "timestep_s": 1e-6, "critical_timestep_s": 2e-6,
             "phases": {"shear_s": 10.0}, "wall_time_s": 20.0},
             script="VELOCITY = 0.01  # m/s\n")
-    store_result(store, SAMPLES, "s", {"status": "ok"})
+    store_result(store, StoreKind.SAMPLES, "s", {"status": "ok"})
     found = quasistatic.collect(tmp_path)
     assert [r["key"] for r, _ in found] == ["k1", "k2"]
     rows = quasistatic._rows(found, tiny, 1e-3)
@@ -144,11 +146,11 @@ def test_peak_estimators_read_the_tests_of_an_output(tmp_path):
 
     store = RunStore.of_output(tmp_path)
     for seed, sigma in ((1, 10e3), (2, 10e3), (1, 20e3), (2, 20e3)):
-        directory = store_result(store, TESTS, f"k{seed}-{sigma:g}", {
+        directory = store_result(store, StoreKind.TESTS, f"k{seed}-{sigma:g}", {
             "status": "ok", "normal_stress_pa": sigma, "seed": seed})
         shear_log(sigma * (1 + 0.05 * seed)).to_csv(directory / "force_log.csv", index=False)
         (directory / "scene.json").write_text(json.dumps({"mean_diameter_m": 1e-3}))
-    store_result(store, TESTS, "failed", {"status": "crashed"})
+    store_result(store, StoreKind.TESTS, "failed", {"status": "crashed"})
     tests = peak_estimators.tests_of(tmp_path)
     assert len(tests) == 4 and tests[0]["diameter"] == 1e-3
     found = peak_estimators.estimates(tests)
@@ -160,8 +162,8 @@ def test_calibrators_helpers(tmp_path, tiny):
     from benchmarks import calibrators
 
     store = RunStore(tmp_path)
-    store_result(store, SAMPLES, "a", {"status": "ok"})
-    store_result(store, SAMPLES, "b", {"status": "ok"})
+    store_result(store, StoreKind.SAMPLES, "a", {"status": "ok"})
+    store_result(store, StoreKind.SAMPLES, "b", {"status": "ok"})
     problem = types.SimpleNamespace(target=types.SimpleNamespace(
         phi_deg=30.0, c_pa=1e3, phi_tol_deg=1.0, c_tol_pa=100.0), max_simulations=60,
         tests_per_line=4)

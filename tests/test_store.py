@@ -5,16 +5,15 @@ import numpy as np
 
 from yadecal.sim.store import (
     RESULT_FILE,
-    SAMPLES,
     STORE_DIR,
-    TESTS,
     RunStore,
+    StoreKind,
     json_safe,
     write_json_atomic,
 )
 
 
-def stored(store: RunStore, kind: str, key: str, result: dict | None) -> None:
+def stored(store: RunStore, kind: StoreKind, key: str, result: dict | None) -> None:
     directory = store.fresh_directory(kind, key)
     if result is not None:
         write_json_atomic(directory / RESULT_FILE, result)
@@ -32,17 +31,17 @@ def test_json_safe_makes_strict_json_of_numpy_and_non_finite_values():
 
 def test_results_lists_every_readable_result_of_a_kind_in_key_order(tmp_path):
     store = RunStore(tmp_path / "runs")
-    stored(store, TESTS, "b", {"status": "ok"})
-    stored(store, TESTS, "a", {"status": "timeout", "reusable": False})
-    stored(store, TESTS, "c", None)  # a run still going: no result yet
-    stored(store, SAMPLES, "s", {"status": "ok"})
-    (store.directory(TESTS, "d")).mkdir()
-    (store.directory(TESTS, "d") / RESULT_FILE).write_text("{cut sh")
-    found = store.results(TESTS)
+    stored(store, StoreKind.TESTS, "b", {"status": "ok"})
+    stored(store, StoreKind.TESTS, "a", {"status": "timeout", "reusable": False})
+    stored(store, StoreKind.TESTS, "c", None)  # a run still going: no result yet
+    stored(store, StoreKind.SAMPLES, "s", {"status": "ok"})
+    (store.directory(StoreKind.TESTS, "d")).mkdir()
+    (store.directory(StoreKind.TESTS, "d") / RESULT_FILE).write_text("{cut sh")
+    found = store.results(StoreKind.TESTS)
     assert [(d.name, r["status"]) for d, r in found] == [("a", "timeout"), ("b", "ok")]
-    assert found[0][0] == store.directory(TESTS, "a")
-    assert [d.name for d, _ in store.results(SAMPLES)] == ["s"]
-    assert RunStore(tmp_path / "nothing").results(TESTS) == []
+    assert found[0][0] == store.directory(StoreKind.TESTS, "a")
+    assert [d.name for d, _ in store.results(StoreKind.SAMPLES)] == ["s"]
+    assert RunStore(tmp_path / "nothing").results(StoreKind.TESTS) == []
 
 
 def test_of_output_is_the_output_directorys_run_store(tmp_path):

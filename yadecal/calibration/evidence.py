@@ -27,6 +27,7 @@ from yadecal.calibration.locus_model import (
 from yadecal.calibration.model import LOCALITY, LocalFit, StackedFit, fit_local_model
 from yadecal.calibration.problem import COHESION_PARAMETERS, Problem, point_key
 from yadecal.line.fitting import FitError, fit_failure_line
+from yadecal.sim.outcomes import TestStatus
 
 REPLICATE = "replicate"  # journal key of a line measured with another block of seeds
 
@@ -70,7 +71,7 @@ class Measurement:
         return [
             (float(t["normal_stress_pa"]), float(t[key]))
             for t in self.tests
-            if t.get("status") == "ok" and t.get(key) is not None and math.isfinite(t[key])
+            if t.get("status") == TestStatus.OK and t.get(key) is not None and math.isfinite(t[key])
         ]
 
     def preshears(self) -> dict[str, float]:
@@ -79,7 +80,7 @@ class Measurement:
         return {
             t["preshear_key"]: float(t["preshear_shear_stress_pa"])
             for t in self.tests
-            if t.get("status") == "ok" and t.get("preshear_key") is not None
+            if t.get("status") == TestStatus.OK and t.get("preshear_key") is not None
             and t.get("preshear_shear_stress_pa") is not None
         }
 

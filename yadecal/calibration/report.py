@@ -17,7 +17,8 @@ from yadecal.calibration.problem import Parameter
 from yadecal.config import Config
 from yadecal.line.failure_line import LineRun, fit_records
 from yadecal.line.fitting import LineFit
-from yadecal.sim.store import RunStore, write_atomic
+from yadecal.sim.outcomes import TestStatus
+from yadecal.sim.store import RunStore, StoreKind, write_atomic
 
 Z95 = 1.96
 KPA = 1e-3
@@ -43,10 +44,10 @@ def core_hours(store: RunStore, threads: int) -> float:
     """Core-hours of the YADE processes in the store: every attempt of every test (with the
     consolidation and pre-shear it ran), every sample preparation, times yade.threads."""
     seconds = 0.0
-    for _, result in store.results("tests"):
+    for _, result in store.results(StoreKind.TESTS):
         attempts = result.get("attempts") or [result]
         seconds += sum(float(a.get("wall_time_s") or 0.0) for a in attempts)
-    seconds += sum(float(r.get("wall_time_s") or 0.0) for _, r in store.results("samples"))
+    seconds += sum(float(r.get("wall_time_s") or 0.0) for _, r in store.results(StoreKind.SAMPLES))
     return threads * seconds / 3600.0
 
 
@@ -83,14 +84,14 @@ def draw_final_lines(ax, final: FinalLines, outcome: Outcome, config: Config) ->
     strength, target = config.target.strength, config.target
     column = f"{strength}_shear_stress_pa"
     table = final.pooled.table()
-    ok = table[table["status"] == "ok"]
+    ok = table[table["status"] == TestStatus.OK]
     sigma_max = float(ok["normal_stress_pa"].max()) if len(ok) else 1.0
     sigma = np.linspace(0.0, 1.1 * sigma_max, 100)
     markers = "os^vD<>ph*"
     repeats = config.shear.repeats
     for k, (replicate, line) in enumerate(final.lines):
         tests = line.table()
-        tests = tests[tests["status"] == "ok"]
+        tests = tests[tests["status"] == TestStatus.OK]
         first = config.shear.seed + replicate * repeats
         fit = line.fits.get(strength)
         seeds = f"seed {first}" if repeats == 1 else f"seeds {first}..{first + repeats - 1}"

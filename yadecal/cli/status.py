@@ -20,7 +20,8 @@ import click
 from yadecal.campaign.run import PLAN_FILE
 from yadecal.cli.common import InputError, check_path
 from yadecal.sim.dask_executor import JOBS_FILE
-from yadecal.sim.store import RunStore, file_lock
+from yadecal.sim.outcomes import TestStatus
+from yadecal.sim.store import RunStore, StoreKind, file_lock
 
 QUEUE_TIMEOUT_S = 30.0
 
@@ -63,17 +64,18 @@ def survey(directory: Path) -> tuple[list[TestState], bool]:
     store = RunStore(directory / "runs")
     planned = _planned(directory)
     keys = dict.fromkeys(planned or {})
-    keys |= dict.fromkeys(sorted(p.name for p in (store.root / "tests").glob("*") if p.is_dir()))
-    keys |= dict.fromkeys(sorted(p.name.removeprefix("tests-").removesuffix(".lock")
-                                 for p in (store.root / "locks").glob("tests-*.lock")))
+    tests = StoreKind.TESTS
+    keys |= dict.fromkeys(sorted(p.name for p in (store.root / tests).glob("*") if p.is_dir()))
+    keys |= dict.fromkeys(sorted(p.name.removeprefix(f"{tests}-").removesuffix(".lock")
+                                 for p in (store.root / "locks").glob(f"{tests}-*.lock")))
     states = []
     for key in keys:
-        result = store.finished("tests", key)
+        result = store.finished(StoreKind.TESTS, key)
         if result is not None:
-            state = "ok" if result.get("status") == "ok" else "failed"
-        elif _held(store.root / "locks" / f"tests-{key}.lock"):
+            state = "ok" if result.get("status") == TestStatus.OK else "failed"
+        elif _held(store.root / "locks" / f"{tests}-{key}.lock"):
             state = "running"
-        elif store.directory("tests", key).exists() or planned is None:
+        elif store.directory(StoreKind.TESTS, key).exists() or planned is None:
             state = "interrupted"
         else:
             state = "pending"
@@ -169,4 +171,4 @@ def status(directory: Path):
     for state in failed:
         result = state.result
         click.echo(f"  {state.label or state.key}: {result.get('status')}: "
-                   f"{result.get('failure_message', '')} [runs/tests/{state.key}]")
+                   f"{result.get('failure_message', '')} [runs/{StoreKind.TESTS}/{state.key}]")

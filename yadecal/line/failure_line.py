@@ -19,6 +19,7 @@ from yadecal.line.fitting import STRENGTHS, FitError, LineFit, fit_table
 from yadecal.line.plots import plot_curves, plot_failure_line
 from yadecal.sim.analysis import read_force_log
 from yadecal.sim.executors import Executor
+from yadecal.sim.outcomes import TestStatus
 from yadecal.sim.progress import Progress
 from yadecal.sim.runner import RecordCounts, ShearTest, TestRecord, run_test
 from yadecal.sim.store import RunStore, write_atomic, write_json_atomic
@@ -122,7 +123,7 @@ def densities_by_stress(records: list[TestRecord]) -> dict:
         by_stress: dict[str, list[float]] = {}
         for record in records:
             value = record.result.get(key)
-            if record.result.get("status") == "ok" and value is not None:
+            if record.result.get("status") == TestStatus.OK and value is not None:
                 by_stress.setdefault(str(float(record.result["normal_stress_pa"])), []).append(
                     float(value))
         if by_stress:

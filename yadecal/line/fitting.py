@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from yadecal.sim.outcomes import TestStatus
 from yadecal.sim.store import json_safe
 
 CONFIDENCE = 0.95
@@ -124,7 +125,7 @@ def fit_table(tests: pd.DataFrame, strength: str, min_tests: int = 3) -> LineFit
     """Fit the peak or residual line of a campaign table; tests not "ok" count as failed."""
     if strength not in STRENGTHS:
         raise ValueError(f"strength must be one of {STRENGTHS}, got {strength!r}")
-    ok = tests["status"] == "ok"
+    ok = tests["status"] == TestStatus.OK
     used = tests[ok]
     return fit_failure_line(
         used["normal_stress_pa"],

@@ -14,6 +14,7 @@ import pandas as pd  # noqa: E402
 
 from yadecal.line.fitting import STRENGTHS, LineFit  # noqa: E402
 from yadecal.sim.analysis import ShearSummary  # noqa: E402
+from yadecal.sim.outcomes import TestStatus  # noqa: E402
 from yadecal.sim.store import write_atomic  # noqa: E402
 
 KPA = 1e-3
@@ -97,7 +98,7 @@ def plot_failure_line(
     unknown = set(fits) - set(STRENGTHS)
     if unknown:
         raise ValueError(f"unknown strength(s) {sorted(unknown)}, expected {STRENGTHS}")
-    ok = tests[tests["status"] == "ok"]
+    ok = tests[tests["status"] == TestStatus.OK]
     sigma_max = float(ok["normal_stress_pa"].max()) if len(ok) else 1.0
     sigma_line = np.linspace(0.0, 1.1 * sigma_max, 100)
 

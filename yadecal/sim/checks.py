@@ -16,6 +16,7 @@ from pathlib import Path
 import pandas as pd
 
 from yadecal.sim.analysis import ForceLogError, NonFiniteLogError, read_force_log
+from yadecal.sim.outcomes import FailureKind
 
 SERVO_TOLERANCE = 0.10  # a test whose normal stress strays further during shear is failed
 TAIL_LINES = 15
@@ -23,7 +24,7 @@ TAIL_LINES = 15
 
 @dataclass(frozen=True)
 class Failure:
-    kind: str
+    kind: FailureKind
     message: str
 
 
@@ -51,7 +52,8 @@ class FinishedRun:
 
 def timed_out(run: FinishedRun) -> Failure | None:
     if run.timed_out:
-        return Failure("timeout", "YADE did not finish within yade.timeout_s and was killed")
+        return Failure(FailureKind.TIMEOUT,
+                       "YADE did not finish within yade.timeout_s and was killed")
     return None
 
 
@@ -63,11 +65,12 @@ def launched(run: FinishedRun) -> Failure | None:
     """The interpreter could not start, or could not import YADE: the installation, not the
     test, failed."""
     if run.launch_error is not None:
-        return Failure("launcher_error", f"YADE could not be started: {run.launch_error}")
+        return Failure(FailureKind.LAUNCHER_ERROR, f"YADE could not be started: {run.launch_error}")
     if run.exit_code in _LAUNCH_EXIT_CODES:
-        return Failure("launcher_error", f"YADE could not be started (status {run.exit_code})")
+        return Failure(FailureKind.LAUNCHER_ERROR,
+                       f"YADE could not be started (status {run.exit_code})")
     if run.exit_code == 1 and any(name in run.tail() for name in _IMPORT_ERRORS):
-        return Failure("launcher_error", "YADE's Python modules could not be imported")
+        return Failure(FailureKind.LAUNCHER_ERROR, "YADE's Python modules could not be imported")
     return None
 
 
@@ -80,7 +83,7 @@ def killed_from_outside(run: FinishedRun) -> Failure | None:
     if code is None or code >= 0 or -code in _CRASH_SIGNALS:
         return None
     name = signal.Signals(-code).name if -code in signal.valid_signals() else str(-code)
-    return Failure("killed", f"YADE was killed by signal {name} from outside yadecal")
+    return Failure(FailureKind.KILLED, f"YADE was killed by signal {name} from outside yadecal")
 
 
 def reported_by_script(run: FinishedRun) -> Failure | None:
@@ -88,16 +91,21 @@ def reported_by_script(run: FinishedRun) -> Failure | None:
     path = run.run_dir / "failure.json"
     if path.exists():
         reported = json.loads(path.read_text())
-        return Failure(reported["kind"], reported["message"])
+        try:
+            return Failure(FailureKind(reported["kind"]), reported["message"])
+        except ValueError:  # a word this yadecal does not know: the script is not its own
+            return Failure(FailureKind.SCRIPT_ERROR, f"the script reported an unknown failure "
+                           f"{reported['kind']!r}: {reported['message']}")
     return None
 
 
 def exit_status(run: FinishedRun) -> Failure | None:
     code = run.exit_code
     if code is not None and code < 0:
-        return Failure("script_error", f"YADE crashed with signal {signal.Signals(-code).name}")
+        return Failure(FailureKind.SCRIPT_ERROR,
+                       f"YADE crashed with signal {signal.Signals(-code).name}")
     if code != 0:
-        return Failure("script_error", f"YADE exited with status {code}")
+        return Failure(FailureKind.SCRIPT_ERROR, f"YADE exited with status {code}")
     return None
 
 
@@ -105,7 +113,7 @@ def scene_written(run: FinishedRun) -> Failure | None:
     try:
         run.scene = json.loads((run.run_dir / "scene.json").read_text())
     except (FileNotFoundError, json.JSONDecodeError) as err:
-        return Failure("bad_log", f"scene.json missing or unreadable: {err}")
+        return Failure(FailureKind.BAD_LOG, f"scene.json missing or unreadable: {err}")
     return None
 
 
@@ -113,15 +121,15 @@ def force_log_complete(run: FinishedRun) -> Failure | None:
     try:
         run.log = read_force_log(run.run_dir / "force_log.csv")
     except NonFiniteLogError as err:
-        return Failure("exploded", str(err))
+        return Failure(FailureKind.EXPLODED, str(err))
     except ForceLogError as err:
-        return Failure("bad_log", str(err))
+        return Failure(FailureKind.BAD_LOG, str(err))
     return None
 
 
 def nothing_escaped(run: FinishedRun) -> Failure | None:
     if run.scene["n_escaped"] > 0:
-        return Failure("escaped", f"{run.scene['n_escaped']} particle(s) left the box")
+        return Failure(FailureKind.ESCAPED, f"{run.scene['n_escaped']} particle(s) left the box")
     return None
 
 
@@ -148,7 +156,7 @@ def servo_held(servo_max_rel_error: float) -> Failure | None:
     strayed is the strength at another normal stress."""
     if servo_max_rel_error > SERVO_TOLERANCE:
         return Failure(
-            "servo_lost",
+            FailureKind.SERVO_LOST,
             f"normal stress off by {servo_max_rel_error:.1%} during shear "
             f"(limit {SERVO_TOLERANCE:.0%})",
         )
@@ -162,14 +170,17 @@ def servo_held(servo_max_rel_error: float) -> Failure | None:
 MAX_RETRIES = 2
 TIMESTEP_FACTOR = 0.25
 RESEED_OFFSET = 1000
-SMALLER_TIMESTEP = frozenset({"exploded", "timeout", "not_settled", "not_consolidated"})
-ANOTHER_SEED = frozenset({"bad_packing"})
+SMALLER_TIMESTEP = frozenset({
+    FailureKind.EXPLODED, FailureKind.TIMEOUT, FailureKind.NOT_SETTLED,
+    FailureKind.NOT_CONSOLIDATED,
+})
+ANOTHER_SEED = frozenset({FailureKind.BAD_PACKING})
 
 
 # Failures of the machine, not of the test: kept in result.json for the user to read, but
 # never reused, so the next command runs the test again (with a longer yade.timeout_s, a
 # repaired installation, memory freed).
-ENVIRONMENTAL = frozenset({"timeout", "killed", "launcher_error"})
+ENVIRONMENTAL = frozenset({FailureKind.TIMEOUT, FailureKind.KILLED, FailureKind.LAUNCHER_ERROR})
 
 
 # Contact overlap over radius that a normal stress forces, about 4 sigma / E for spheres of
@@ -183,7 +194,7 @@ def overloaded(normal_stress: float, young: float) -> Failure | None:
     if overlap <= OVERLAP_LIMIT:
         return None
     return Failure(
-        "exploded",
+        FailureKind.EXPLODED,
         f"the normal stress {normal_stress:g} Pa presses the particles about {overlap:.0%} of "
         f"their radius into each other (4 sigma / material.young, limit "
         f"{OVERLAP_LIMIT:.0%}); a smaller timestep cannot help: lower the normal stress or "

@@ -29,8 +29,9 @@ from yadecal.config import Config
 from yadecal.sim import checks
 from yadecal.sim.analysis import preshear_point, read_force_log, summarize
 from yadecal.sim.engine import RunOutcome, YadeEngine, find_engine, run_script
+from yadecal.sim.outcomes import FailureKind, TestStatus
 from yadecal.sim.scripts import render_shear_script
-from yadecal.sim.store import RESULT_FILE, RunStore, content_key, write_json_atomic
+from yadecal.sim.store import RESULT_FILE, RunStore, StoreKind, content_key, write_json_atomic
 
 SCRIPT_FILE = "shear.py"
 SAMPLE_FILE = "sample.json"
@@ -86,7 +87,7 @@ class TestRecord:
 
     @property
     def ok(self) -> bool:
-        return self.result["status"] == "ok"
+        return self.result["status"] == TestStatus.OK
 
 
 class RecordCounts:
@@ -211,26 +212,27 @@ def run_test(
     engine = find_engine(test.config.yade.executable)
     rendered = _keys(test, engine)
     key = rendered.key
-    found = store.finished("tests", key)
+    found = store.finished(StoreKind.TESTS, key)
     if found is not None:
-        return TestRecord(found, store.directory("tests", key), reused=True)
-    with store.claim("tests", key):
-        found = store.finished("tests", key)
+        return TestRecord(found, store.directory(StoreKind.TESTS, key), reused=True)
+    with store.claim(StoreKind.TESTS, key):
+        found = store.finished(StoreKind.TESTS, key)
         if found is not None:
-            return TestRecord(found, store.directory("tests", key), reused=True)
+            return TestRecord(found, store.directory(StoreKind.TESTS, key), reused=True)
         on_start()
-        run_dir = store.fresh_directory("tests", key)
+        run_dir = store.fresh_directory(StoreKind.TESTS, key)
         attempts: list[dict] = []
         attempt = test
         while True:
             result = _attempt(attempt, store, engine, run_dir, rendered)
             change = checks.retry_change(result["status"])
             overload = checks.overloaded(test.normal_stress, test.config.material.young)
-            if result["status"] == "exploded" and overload is not None:
+            if result["status"] == FailureKind.EXPLODED and overload is not None:
                 result["failure_message"] = f"{result['failure_message']}; {overload.message}"
                 change = None
             attempts.append(_attempt_summary(attempt, result))
-            if result["status"] == "ok" or change is None or len(attempts) > checks.MAX_RETRIES:
+            done = result["status"] == TestStatus.OK or change is None
+            if done or len(attempts) > checks.MAX_RETRIES:
                 break
             _archive(run_dir, len(attempts))
             attempts[-1]["stderr_file"] = f"attempt-{len(attempts)}/{result['stderr_file']}"
@@ -252,11 +254,11 @@ def _first_cause(attempts: list[dict]) -> dict:
     the timestep or seed to cure it, so a later, different failure (a sample that does not
     settle at 1/16 of the timestep after two explosions) is a consequence, not the cause."""
     first, last = attempts[0], attempts[-1]
-    if last["status"] == "ok" or first["status"] == last["status"]:
+    if last["status"] == TestStatus.OK or first["status"] == last["status"]:
         return {}
     later = ", ".join(a["status"] for a in attempts[1:])
     message = f"{first['failure_message']} (the retries failed too: {later})"
-    if first["status"] == "exploded":
+    if first["status"] == FailureKind.EXPLODED:
         message += (
             "; a smaller timestep did not help, so the normal stress or shear velocity is "
             "probably too large for the particles' stiffness (material.young)"
@@ -333,7 +335,7 @@ def _archive(run_dir: Path, number: int) -> None:
 
 
 def _ensure_stage(
-    test: ShearTest, store: RunStore, engine: YadeEngine, kind: str, key: str, script: str
+    test: ShearTest, store: RunStore, engine: YadeEngine, kind: StoreKind, key: str, script: str
 ) -> tuple[dict, bool]:
     """Run a stage that tests share (a sample preparation, a consolidation) once per key;
     returns its result and whether it was found already done."""
@@ -345,7 +347,7 @@ def _ensure_stage(
         (run_dir / SCRIPT_FILE).write_text(script)
         outcome, run = _run(test, engine, run_dir)
         failure = checks.first_failure(run, checks.PREPARATION_CHECKS)
-        found = _failure_record(failure, run) if failure else {"status": "ok"}
+        found = _failure_record(failure, run) if failure else {"status": TestStatus.OK}
         found |= {
             "wall_time_s": outcome.wall_time_s,
             "reusable": found["status"] not in checks.ENVIRONMENTAL,
@@ -361,8 +363,9 @@ def _ensure_sample(
 
     The record names the preparation's own stderr (relative to the test's run directory)
     and its wall time, so the user is sent to a file that exists."""
-    found, _ = _ensure_stage(test, store, engine, "samples", sample_key, sample_script(test))
-    if found["status"] == "ok":
+    script = sample_script(test)
+    found, _ = _ensure_stage(test, store, engine, StoreKind.SAMPLES, sample_key, script)
+    if found["status"] == TestStatus.OK:
         return None
     return found | {
         "sample_failure": True,
@@ -379,10 +382,10 @@ def _ensure_consolidation(
     the seconds it cost this test."""
     key = rendered.consolidation_key
     script = consolidation_script(test, rendered.sample_key)
-    found, reused = _ensure_stage(test, store, engine, "consolidated", key, script)
+    found, reused = _ensure_stage(test, store, engine, StoreKind.CONSOLIDATED, key, script)
     stage = {"key": key, "reused": reused,
              "wall_time_s": 0.0 if reused else found["wall_time_s"]}
-    if found["status"] == "ok":
+    if found["status"] == TestStatus.OK:
         return None, stage
     return found | {
         "failure_message": f"consolidation failed: {found['failure_message']}",
@@ -397,15 +400,15 @@ def _ensure_preshear(
     record (or None) and the pre-shear's point of the yield locus, its key and its cost."""
     key = rendered.preshear_key
     script = preshear_script(test, rendered.sample_key, rendered.consolidation_key)
-    found, reused = _ensure_stage(test, store, engine, "presheared", key, script)
+    found, reused = _ensure_stage(test, store, engine, StoreKind.PRESHEARED, key, script)
     preshear = {"key": key, "reused": reused,
                 "wall_time_s": 0.0 if reused else found["wall_time_s"]}
-    if found["status"] != "ok":
+    if found["status"] != TestStatus.OK:
         return found | {
             "failure_message": f"pre-shear failed: {found['failure_message']}",
             "stderr_file": f"../../presheared/{key}/stderr.txt",
         }, preshear
-    run_dir = store.directory("presheared", key)
+    run_dir = store.directory(StoreKind.PRESHEARED, key)
     saved = json.loads((run_dir / f"{PRESHEARED_FILE}.json").read_text())["phases"]["preshear"]
     point = preshear_point(read_force_log(run_dir / PRESHEAR_LOG), saved["window_m"])
     return None, preshear | point | saved | {"log_file": f"../../presheared/{key}/{PRESHEAR_LOG}"}
@@ -427,7 +430,8 @@ def _base_result(test: ShearTest) -> dict:
 
 
 def _failure_record(failure: checks.Failure, run: checks.FinishedRun) -> dict:
-    return {"status": failure.kind, "failure_message": failure.message, "output_tail": run.tail()}
+    return {"status": TestStatus(failure.kind), "failure_message": failure.message,
+            "output_tail": run.tail()}
 
 
 def _assess(test: ShearTest, run: checks.FinishedRun) -> dict:
@@ -464,7 +468,7 @@ def _assess(test: ShearTest, run: checks.FinishedRun) -> dict:
         **(bulk_densities(run.log, scene["sample_mass_kg"], scene["nominal_area_m2"])
            if "sample_mass_kg" in scene else {}),
         "phases": scene["phases"],
-        "status": "ok",
+        "status": TestStatus.OK,
     }
     failure = checks.servo_held(summary.servo_max_rel_error)
     if failure is not None:
@@ -477,7 +481,7 @@ QUASI_STATIC_BOUND = 1e-3  # largest inertial number of a quasi-static test
 
 def quasi_static_warning(config: Config, results: list[dict]) -> str | None:
     """A sentence for the user when a test sheared too fast to count as quasi-static."""
-    numbers = [r["inertial_number"] for r in results if r.get("status") == "ok"]
+    numbers = [r["inertial_number"] for r in results if r.get("status") == TestStatus.OK]
     if not numbers or max(numbers) <= QUASI_STATIC_BOUND:
         return None
     largest = max(numbers)
@@ -510,4 +514,4 @@ def consolidated_state(test: ShearTest, store: RunStore) -> Path:
     failure, _ = _shared_stages(test, store, engine, rendered)
     if failure is not None:
         raise RuntimeError(failure["failure_message"])
-    return store.directory("consolidated", rendered.consolidation_key) / CONSOLIDATED_FILE
+    return store.directory(StoreKind.CONSOLIDATED, rendered.consolidation_key) / CONSOLIDATED_FILE

@@ -17,13 +17,25 @@ import os
 import shutil
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from enum import StrEnum
 from pathlib import Path
 
 import numpy as np
 
 RESULT_FILE = "result.json"
 STORE_DIR = "runs"  # an output directory's run store: DIR/runs
-TESTS, SAMPLES, CONSOLIDATED = "tests", "samples", "consolidated"  # the kinds of run
+
+
+class StoreKind(StrEnum):
+    """The kinds of run a store holds, each in its own folder `root/<kind>/<key>/`: shear
+    tests and the stages they share (a poured sample, a consolidated scene, a Jenike
+    pre-shear). The folder names are the values, so stores written before this type read
+    the same."""
+
+    TESTS = "tests"
+    SAMPLES = "samples"
+    CONSOLIDATED = "consolidated"
+    PRESHEARED = "presheared"
 
 
 def json_safe(value):
@@ -91,8 +103,8 @@ def file_lock(path: Path, blocking: bool = True) -> Iterator[bool]:
 
 
 class RunStore:
-    """`root/tests/<key>/` for shear tests, `root/samples/<key>/` for prepared samples,
-    `root/consolidated/<key>/` for consolidated scenes."""
+    """`root/<kind>/<key>/` for each StoreKind: shear tests, prepared samples, consolidated
+    scenes, Jenike pre-shears."""
 
     def __init__(self, root: Path):
         self.root = Path(root)
@@ -102,10 +114,10 @@ class RunStore:
         """The run store of an output directory (`yadecal shear ... --out DIR`)."""
         return cls(Path(out) / STORE_DIR)
 
-    def directory(self, kind: str, key: str) -> Path:
+    def directory(self, kind: StoreKind, key: str) -> Path:
         return self.root / kind / key
 
-    def results(self, kind: str) -> list[tuple[Path, dict]]:
+    def results(self, kind: StoreKind) -> list[tuple[Path, dict]]:
         """(run directory, result) of every run of `kind` that wrote a readable result, in
         key order, failures of the machine included: what was run, not what can be reused."""
         found = []
@@ -116,7 +128,7 @@ class RunStore:
                 continue  # not a result this store wrote
         return found
 
-    def finished(self, kind: str, key: str) -> dict | None:
+    def finished(self, kind: StoreKind, key: str) -> dict | None:
         """The stored result, unless it records a failure of the machine (a timeout, a broken
         launcher: `"reusable": false`), which the next command runs again."""
         path = self.directory(kind, key) / RESULT_FILE
@@ -126,7 +138,7 @@ class RunStore:
             return None
         return result if result.get("reusable", True) else None
 
-    def fresh_directory(self, kind: str, key: str) -> Path:
+    def fresh_directory(self, kind: StoreKind, key: str) -> Path:
         """An empty directory for a run, clearing what an interrupted attempt left."""
         directory = self.directory(kind, key)
         if directory.exists():
@@ -135,7 +147,7 @@ class RunStore:
         return directory
 
     @contextmanager
-    def claim(self, kind: str, key: str) -> Iterator[None]:
+    def claim(self, kind: StoreKind, key: str) -> Iterator[None]:
         """Serialise work on one key across threads and processes (a shared sample)."""
         with file_lock(self.root / "locks" / f"{kind}-{key}.lock"):
             yield
