@@ -18,6 +18,7 @@ from yadecal.config import Config, ParticlesSection
 from yadecal.psd import CURVE_POINTS
 from yadecal.sim.geometry import GAP_PER_MIN_RADIUS
 from yadecal.sim.log_columns import FORCE_LOG_COLUMNS
+from yadecal.sim.outcomes import FailureKind
 
 SHEAR_TEMPLATE = "shear_box.py.j2"
 REFERENCE_TIMESTEP_SAFETY = 0.5  # the default shear.timestep_safety; budgets are set for it
@@ -116,6 +117,33 @@ def _sizes(particles: ParticlesSection) -> dict:
     return {"radius": None, "fuzz": None, "psd_sizes": table.sizes_m, "psd_passing": table.passing}
 
 
+def _config_values(config: Config) -> dict:
+    """The template's values that follow from the config alone."""
+    return {
+        "preshear_travel": config.shear.preshear_travel(),
+        "preshear_window": config.shear.steady_window(),
+        "box": config.box,
+        "particles": config.particles,
+        **_sizes(config.particles),
+        "r_max": 0.5 * config.particles.largest_diameter(),
+        "r_min": config.particles.smallest_radius(),
+        "r_mean": config.particles.mean_radius(),
+        "solid_volume": config.particles.solid_volume(),
+        "psd_curve_points": CURVE_POINTS,
+        "material": config.material,
+        "friction_rad": math.radians(config.material.friction_deg),
+        "preparation_friction_rad": math.radians(preparation_friction_deg(config)),
+        "consolidation_friction_rad": math.radians(consolidation_friction_deg(config)),
+        "lid_friction_rad": math.radians(config.walls.friction("lid")),
+        "floor_friction_rad": math.radians(config.walls.friction("floor")),
+        "side_friction_rad": math.radians(config.walls.friction("side")),
+        "gap_per_min_radius": GAP_PER_MIN_RADIUS,
+        "shear": config.shear,
+        "peak_drop_travel": config.shear.drop_travel(),
+        "engine_timings": config.yade.engine_timings,
+    }
+
+
 def render_shear_script(
     config: Config,
     normal_stress: float | None,
@@ -153,30 +181,11 @@ def render_shear_script(
             consolidated_file=consolidated_file,
             jenike=jenike,
             presheared_file=presheared_file,
-            preshear_travel=config.shear.preshear_travel(),
-            preshear_window=config.shear.steady_window(),
             seed=int(seed),
-            box=config.box,
-            particles=config.particles,
-            **_sizes(config.particles),
-            r_max=0.5 * config.particles.largest_diameter(),
-            r_min=config.particles.smallest_radius(),
-            r_mean=config.particles.mean_radius(),
-            solid_volume=config.particles.solid_volume(),
-            psd_curve_points=CURVE_POINTS,
-            material=config.material,
-            friction_rad=math.radians(config.material.friction_deg),
-            preparation_friction_rad=math.radians(preparation_friction_deg(config)),
-            consolidation_friction_rad=math.radians(consolidation_friction_deg(config)),
-            lid_friction_rad=math.radians(config.walls.friction("lid")),
-            floor_friction_rad=math.radians(config.walls.friction("floor")),
-            side_friction_rad=math.radians(config.walls.friction("side")),
-            gap_per_min_radius=GAP_PER_MIN_RADIUS,
+            **_config_values(config),
             normal_stress=None if normal_stress is None else float(normal_stress),
-            shear=config.shear,
-            peak_drop_travel=config.shear.drop_travel(),
-            engine_timings=config.yade.engine_timings,
             protocol=protocol,
             log_columns=FORCE_LOG_COLUMNS,
+            failure_kinds=FailureKind,
         )
     )
