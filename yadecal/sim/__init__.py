@@ -1,8 +1,8 @@
 """The simulation layer: a config becomes YADE scripts (scripts, geometry), YADE runs them as
 subprocesses (engine, runner), locally or on a Dask cluster (executors, dask_executor); each
-run is checked for every known failure (checks), its force log (columns named once in
-log_columns) read into a shear curve and its strengths (analysis, peak), and kept under a
-hash of its script (store).
+run is checked for every known failure (checks; the failure kinds and a test's status named
+once in outcomes), its force log (columns named once in log_columns) read into a shear curve
+and its strengths (analysis, peak), and kept under a hash of its script (store).
 
 It owns everything that knows YADE exists. It may import `yadecal.config` and
 `yadecal.schema`, nothing of the layers above (line, calibration, campaign, cli).

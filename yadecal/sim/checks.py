@@ -93,7 +93,7 @@ def reported_by_script(run: FinishedRun) -> Failure | None:
         reported = json.loads(path.read_text())
         try:
             return Failure(FailureKind(reported["kind"]), reported["message"])
-        except ValueError:  # a word this yadecal does not know: the script is not its own
+        except ValueError:  # no FailureKind: a script this yadecal did not render
             return Failure(FailureKind.SCRIPT_ERROR, f"the script reported an unknown failure "
                            f"{reported['kind']!r}: {reported['message']}")
     return None
