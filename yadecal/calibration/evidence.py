@@ -81,7 +81,7 @@ class Measurement:
         return [
             (float(t["normal_stress_pa"]), float(t["bulk_density_kg_m3"]))
             for t in self.tests
-            if t.get("status") == "ok" and t.get("bulk_density_kg_m3") is not None
+            if t.get("status") == TestStatus.OK and t.get("bulk_density_kg_m3") is not None
             and math.isfinite(t["bulk_density_kg_m3"])
         ]
 

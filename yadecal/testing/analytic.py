@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from yadecal.sim.outcomes import TestStatus
 from yadecal.testing.common import Line, noise_rng
 
 STRESSES = (1e3, 2e3, 3e3, 4e3)
@@ -67,7 +68,7 @@ class AnalyticShearDouble:
                 sd = self.noise_pa + self.noise_rel * sigma
                 tau = math.tan(math.radians(phi)) * sigma + c + sd * rng.standard_normal()
                 tests.append({
-                    "normal_stress_pa": sigma, "seed": seed, "status": "ok",
+                    "normal_stress_pa": sigma, "seed": seed, "status": TestStatus.OK,
                     "peak_shear_stress_pa": tau, "residual_shear_stress_pa": 0.8 * tau,
                 })
         return LineDouble.fitted(tests)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 from yadecal.calibration.problem import Parameter, Problem, Target, default_scale
+from yadecal.sim.outcomes import TestStatus
 from yadecal.testing.common import Line, noise_rng
 
 STRESSES = (10e3, 20e3, 30e3, 40e3)
@@ -73,7 +74,7 @@ class NoisyShearDouble:
                 residual = (math.tan(math.radians(phi_r)) * sigma + c_r
                             + RESIDUAL_NOISE * self.noise_rel * sigma * residual_noise)
                 tests.append({
-                    "normal_stress_pa": sigma, "seed": seed, "status": "ok",
+                    "normal_stress_pa": sigma, "seed": seed, "status": TestStatus.OK,
                     "peak_shear_stress_pa": tau, "residual_shear_stress_pa": residual,
                 })
         return Line.fitted(tests)

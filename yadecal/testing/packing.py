@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 from yadecal.calibration.problem import DensityTarget, Parameter, Problem, Target, default_scale
+from yadecal.sim.outcomes import TestStatus
 from yadecal.testing.common import Line, noise_rng
 
 STRESSES = (10e3, 20e3, 30e3, 40e3)
@@ -58,7 +59,7 @@ class PackingShearDouble:
                 seed = 1 + replicate * self.repeats + repeat
                 noise = noise_rng(seed, sigma, *sorted(point.values())).standard_normal(3)
                 tests.append({
-                    "normal_stress_pa": sigma, "seed": seed, "status": "ok",
+                    "normal_stress_pa": sigma, "seed": seed, "status": TestStatus.OK,
                     "peak_shear_stress_pa": math.tan(math.radians(phi)) * sigma + c
                     + NOISE_REL * sigma * noise[0],
                     "residual_shear_stress_pa": math.tan(math.radians(phi_r)) * sigma + c_r
