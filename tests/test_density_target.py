@@ -7,7 +7,9 @@ resistance only in one combination, which the density separates.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
+import json
 
 import numpy as np
 import pytest
@@ -19,7 +21,7 @@ from yadecal.calibration.density_model import fit_density_model, line_density
 from yadecal.calibration.evidence import Measurement
 from yadecal.calibration.problem import DENSITY, DensityTarget, Target
 from yadecal.calibration.reach import BoundLine
-from yadecal.calibration.run import problem_of
+from yadecal.calibration.run import measured_stages, problem_of
 from yadecal.calibration.sensitivity import study
 from yadecal.config import load_config
 from yadecal.schema import ConfigError
@@ -113,6 +115,12 @@ def test_the_density_identifies_friction_and_rolling_that_the_lines_trade_off():
     assert not reports["friction_deg"].identified and not reports["rolling_eta"].identified
     assert "rolling_eta" in reports["friction_deg"].note
     assert reports["cohesion"].identified
+    # the lines (peak and residual) trade the two off alike; the density, measured but not
+    # matched, is named as the target that would separate them
+    named = [(r.value, set(r.parameters)) for r in outcome.identification.remedies]
+    assert named == [("bulk_density_kg_m3", {"friction_deg", "rolling_eta"})], named
+    assert "a bulk_density_kg_m3 target would identify" in outcome.caveat
+    assert outcome.to_dict()["identification"]["remedies"][0]["value"] == "bulk_density_kg_m3"
     starts = [dict(zip(packing.TRUTH, values, strict=True))
               for values in itertools.product((12.0, 28.0), (0.05, 0.2), (2e4, 1.8e5))]
     covered = dict.fromkeys(packing.TRUTH, 0)
@@ -159,3 +167,45 @@ def test_the_sensitivity_study_measures_the_density_and_it_breaks_the_trade_off(
     assert "bulk_density_kg_m3" not in lines_only.values
     assert [pair["parameters"] for pair in lines_only.recommendation()["trade_offs"]] == [
         ["friction_deg", "rolling_eta"]]
+
+
+def test_a_sensitivity_study_gives_a_staged_calibration_its_groups(tmp_path):
+    groups = _sensitivity(densities=True).stage_groups()
+    assert groups == {"friction_deg": "phi", "rolling_eta": "phi", "cohesion": "c"}
+    problem = dataclasses.replace(packing.packing_problem(), method="staged",
+                                  stage_groups=(("rolling_eta", "c"),))
+    assert [problem.stage_of(p.name) for p in problem.parameters] == ["phi", "c", "c"]
+    def phi_steps(problem) -> list[str]:
+        said = []
+        calibrate(problem, packing.PackingShearDouble(), log=said.append)
+        return [line for line in said if line.startswith("step (phi)")]
+
+    # rolling_eta measured into the c stage: the phi stage's steps leave it at its start
+    steps = phi_steps(problem)
+    assert steps and all("rolling_eta=0.05," in step for step in steps), steps
+    by_name = phi_steps(dataclasses.replace(problem, stage_groups=()))
+    assert any("rolling_eta=0.05," not in step for step in by_name), by_name
+
+
+def test_calibrate_reads_the_groups_of_a_study_in_its_out(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text(MINIMAL + CALIBRATION.format(extra="") + """
+[calibration.parameters.cohesion]
+start = 1e4
+min = 0
+max = 1e5
+""")
+    config = load_config(path)
+    said = []
+    assert measured_stages(config, tmp_path, said.append) == ()  # no study there
+    (tmp_path / "sensitivity.json").write_text(json.dumps(
+        {"stage_groups": {"friction_deg": "c", "cohesion": "c", "young": "phi"}}))
+    assert measured_stages(config, tmp_path, said.append) == (("friction_deg", "c"),
+                                                              ("cohesion", "c"))
+    assert said[-1].endswith("sensitivity.json: phi with none; c with friction_deg, cohesion")
+    joint = dataclasses.replace(config, calibration=dataclasses.replace(
+        config.calibration, method="joint"))
+    assert measured_stages(joint, tmp_path, said.append) == ()
+    (tmp_path / "sensitivity.json").write_text("{not json")
+    assert measured_stages(config, tmp_path, said.append) == ()
+    assert said[-1].startswith("stages by name:")

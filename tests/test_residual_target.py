@@ -81,6 +81,11 @@ def test_the_peak_line_alone_matches_the_target_without_finding_friction():
     assert outcome.status is Status.CONVERGED, outcome.message
     assert not friction_report(outcome).identified
     assert outcome.caveat.startswith("matched the target line without identifying")
+    # the residual line, measured but not matched, moves along the valley: it is named
+    remedies = {r.value: r for r in outcome.identification.remedies}
+    assert set(remedies) >= {"residual_phi_deg"}, outcome.caveat
+    assert "friction_deg" in remedies["residual_phi_deg"].parameters
+    assert "a residual_phi_deg target would identify" in outcome.caveat
 
 
 def test_with_the_residual_line_friction_is_identified_and_found():

@@ -26,7 +26,11 @@ def test_sensitivity_measures_cohesion_moving_c_and_reports_every_value(tmp_path
     report = json.loads((out / "sensitivity.json").read_text())
     assert set(report["effects"]) == {"friction_deg", "cohesion"}
     values = set(report["units"])
-    assert {"phi_deg", "c_pa"} <= values
+    assert {"phi_deg", "c_pa", "bulk_density_kg_m3"} <= values
+    # bonds form after consolidation: cohesion cannot change the density it is read from
+    density = report["effects"]["cohesion"]["bulk_density_kg_m3"]
+    assert not density["significant"], density
+    assert report["density_noise_per_test_kg_m3"] > 0
     for effects in report["effects"].values():
         assert set(effects) == values
     cohesion = report["effects"]["cohesion"]["c_pa"]

@@ -79,10 +79,11 @@ BLOCKING = 0.1  # when steps keep failing and the model's best gains less than t
 
 
 def _stages(problem: Problem, names: tuple[str, ...]) -> tuple[Stage, ...]:
-    """Staged: phi with the friction group, then c with the cohesion group; joint (or staged
-    with one group empty): every value with every parameter."""
+    """Staged: phi with the friction group, then c with the cohesion group (by name, or as
+    a sensitivity study measured them); joint (or staged with one group empty): every value
+    with every parameter."""
     everything = tuple(range(len(names)))
-    cohesive = tuple(i for i in everything if names[i] in COHESION_PARAMETERS)
+    cohesive = tuple(i for i in everything if problem.stage_of(names[i]) == "c")
     friction = tuple(i for i in everything if i not in cohesive)
     if problem.method == "staged" and cohesive and friction:
         groups = problem.target.groups

@@ -26,7 +26,7 @@ from yadecal.calibration.locus_model import (
     locus_values,
 )
 from yadecal.calibration.model import LOCALITY, LocalFit, StackedFit, fit_local_model
-from yadecal.calibration.problem import COHESION_PARAMETERS, Problem, point_key
+from yadecal.calibration.problem import COHESION_PARAMETERS, STRENGTHS, Problem, point_key
 from yadecal.line.fitting import FitError, fit_failure_line
 from yadecal.sim.outcomes import TestStatus
 
@@ -164,6 +164,9 @@ class Evidence:
         # Jenike pre-shears by key: the scaled point of the first line that used it, its tau
         self.preshears: dict[str, tuple[np.ndarray, float]] = {}
         self.densities: tuple[list, list, list] = ([], [], [])  # u, sigma, density per test
+        # the strengths the tests measure but the target does not name, for remedy
+        self.unmatched: dict[str, tuple[list, list, list]] = {
+            s: ([], [], []) for s in STRENGTHS if s not in problem.strengths}
         self.lines_at: dict[tuple, int] = {}  # lines measured per point (its next replicate)
         self.points: list[dict[str, float]] = []  # of every line measured, in order
         self.spent = 0
@@ -228,7 +231,7 @@ class Evidence:
 
     def _add(self, line: LineRequest, m: Measurement) -> None:
         u = self.scaled(line.point)
-        for strength, (rows_u, rows_sigma, rows_tau) in self.rows.items():
+        for strength, (rows_u, rows_sigma, rows_tau) in (self.rows | self.unmatched).items():
             for sigma, tau in m.strengths(strength):
                 rows_u.append(u)
                 rows_sigma.append(sigma)
@@ -307,7 +310,7 @@ class Evidence:
         return model if self.problem.target.density is None else WithDensity(
             model, self._density_fit(center, locality))
 
-    def _cohesive(self) -> tuple[int, ...]:
+    def cohesive(self) -> tuple[int, ...]:
         return tuple(i for i, name in enumerate(self.names) if name in COHESION_PARAMETERS)
 
     def _with_locus(self, line, center: np.ndarray, locality: float):
@@ -323,7 +326,7 @@ class Evidence:
                 'test reported one: set shear.procedure = "jenike"'
             )
         us, taus = zip(*self.preshears.values(), strict=True)
-        preshear = fit_preshear_model(np.array(us), np.array(taus), center, self._cohesive(),
+        preshear = fit_preshear_model(np.array(us), np.array(taus), center, self.cohesive(),
                                       locality)
         return LocusFit(line, preshear, names, self.problem.preshear_normal_stress_pa)
 
@@ -335,7 +338,7 @@ class Evidence:
                 "an earlier version holds none): measure the lines again in a new --out")
         return fit_density_model(np.array(u), np.array(sigma), np.array(density), center,
                                  self.problem.target.density.normal_stress_pa,
-                                 self._cohesive(), locality)
+                                 self.cohesive(), locality)
 
     def line_values(self, m: Measurement) -> np.ndarray:
         """The target's values on the line's own fit: (phi, c) of each strength, then its

@@ -65,6 +65,7 @@ class Valley:
 class Identification:
     parameters: tuple[ParameterReport, ...]
     valleys: tuple[Valley, ...] = field(default=())
+    remedies: tuple = field(default=())  # remedy.Remedy: unmatched values that would identify
 
     def unidentified(self) -> list[ParameterReport]:
         return [report for report in self.parameters if not report.identified]
@@ -83,6 +84,8 @@ class Identification:
                  "correlation": v.correlation, "description": v.describe()}
                 for v in self.valleys
             ],
+            "remedies": [remedy.to_dict() | {"description": remedy.describe()}
+                         for remedy in self.remedies],
         }
 
 

@@ -2,20 +2,21 @@
 
 The outcome is read off the local model at the calibrated point (every test near it counts),
 with the identification report (identification), so a matched line whose parameters are not
-identified says so.  It imports the evidence, model and identification layers.
+identified says so.  It imports the evidence, model, identification and remedy layers.
 """
 
 from __future__ import annotations
 
 import enum
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
 from yadecal.calibration.evidence import Evidence
 from yadecal.calibration.identification import Identification, identify
 from yadecal.calibration.problem import PHI, C
+from yadecal.calibration.remedy import remedies
 
 
 class Status(enum.Enum):
@@ -96,6 +97,9 @@ def build_outcome(
         fit, problem.parameters, point, target.goal, target.tolerance, set_aside,
         target.covariance,
     )
+    if identification.unidentified() and fit is not None:
+        identification = replace(identification,
+                                 remedies=tuple(remedies(evidence, point, identification)))
     names = evidence.names
     jacobian = fit.jacobian() if fit else np.full((len(target.goal), len(names)), np.nan)
     per_unit = np.array([p.per_unit(point[p.name]) for p in problem.parameters])
@@ -158,6 +162,8 @@ def _caveat(status: Status, identification: Identification) -> str:
     unidentified = identification.unidentified()
     if not (unidentified and status is Status.CONVERGED):
         return ""
+    remedy = "; ".join(r.describe() for r in identification.remedies) or (
+        "no value these tests measure moves along what the target cannot see")
     return "matched the target line without identifying " + "; ".join(
         f"{r.name} ({r.note})" for r in unidentified
-    )
+    ) + f"; {remedy}"

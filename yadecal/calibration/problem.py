@@ -234,6 +234,9 @@ class Problem:
     # shear tests one round can run at once (the cluster's slots): a round with room left gets
     # lines the calibration would want next; 0: each decision's lines alone, one round each
     width: int = 0
+    # the stage ("phi" or "c") of each parameter in a staged calibration, as a sensitivity
+    # study measured it; a parameter not named goes by its name (cohesion ones: "c")
+    stage_groups: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self):
         names = [p.name for p in self.parameters]
@@ -253,6 +256,13 @@ class Problem:
             raise ValueError("a yield locus is the line of the peak strengths")
         if self.target.locus and not (self.preshear_normal_stress_pa or 0) > 0:
             raise ValueError("a yield-locus target needs the pre-shear normal stress")
+        if not {group for _, group in self.stage_groups} <= {"phi", "c"}:
+            raise ValueError(f"stage groups are 'phi' or 'c': {self.stage_groups}")
+
+    def stage_of(self, name: str) -> str:
+        """The stage that moves a parameter in a staged calibration."""
+        measured = dict(self.stage_groups)
+        return measured.get(name, "c" if name in COHESION_PARAMETERS else "phi")
 
     @property
     def strengths(self) -> tuple[str, ...]:

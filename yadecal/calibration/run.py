@@ -4,6 +4,7 @@ points becomes failure lines run in one parallel batch, and the outcome becomes 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from collections import Counter
 from dataclasses import dataclass
@@ -218,9 +219,31 @@ def run_calibration(
     journal = Journal(out / "journal.jsonl", journal_fingerprint(config, version))
     store = RunStore(out / "runs")
     evaluator = YadeEvaluator(config, store, executor)
-    outcome = calibrate(problem_of(config), evaluator, journal, log)
+    problem = dataclasses.replace(problem_of(config), stage_groups=measured_stages(config, out,
+                                                                                   log))
+    outcome = calibrate(problem, evaluator, journal, log)
     write_report(config, outcome, evaluator, out)
     return outcome, evaluator.failures
+
+
+def measured_stages(config: Config, out: Path, log) -> tuple[tuple[str, str], ...]:
+    """A staged calibration's groups from a sensitivity study in the same out (its lines are
+    this journal's); none otherwise, and the stages go by the parameters' names."""
+    path = out / "sensitivity.json"
+    if config.calibration.method != "staged" or not path.is_file():
+        return ()
+    try:
+        groups = json.loads(path.read_text()).get("stage_groups") or {}
+    except (OSError, ValueError, AttributeError) as error:
+        log(f"stages by name: {path} is unreadable ({error})")
+        return ()
+    names = [p.name for p in config.calibration.parameters]
+    measured = tuple((name, groups[name]) for name in names if groups.get(name) in ("phi", "c"))
+    if measured:
+        log("stages from " + str(path) + ": " + "; ".join(
+            f"{stage} with {', '.join(n for n, g in measured if g == stage) or 'none'}"
+            for stage in ("phi", "c")))
+    return measured
 
 
 def run_pilot(config: Config, out: Path, executor: Executor, jobs: int, log) -> Plan:

@@ -32,6 +32,8 @@ SIGNIFICANT = 2.0  # standard errors: an effect beyond this is measured
 TRADE_OFF_COSINE = 0.95  # effects this parallel (in standard errors) cannot be told apart
 VALUES = {"peak": ("phi_deg", "c_pa"), "residual": ("residual_phi_deg", "residual_c_pa")}
 DENSITY_VALUE = "bulk_density_kg_m3"
+VALUE_GROUPS = {"phi_deg": "phi", "residual_phi_deg": "phi", DENSITY_VALUE: "phi",
+                "c_pa": "c", "residual_c_pa": "c"}  # the stage that matches each value
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,23 @@ class Sensitivity:
                 trade_offs.append({"parameters": [first, second],
                                    "cosine": float(a @ b) / norm})
         return {"move": move, "fix": fixed, "trade_offs": trade_offs}
+
+    def stage_groups(self) -> dict[str, str]:
+        """The stage of a staged calibration that each parameter should move: the group
+        ("phi": the angles and the density; "c": the cohesions) of the values it moves most,
+        in tolerances (in standard errors where a value has none); parameters without a
+        measured effect are left out (they go by their names)."""
+        groups = {}
+        for parameter in self.parameters:
+            score = {"phi": 0.0, "c": 0.0}
+            for value, effect in self.effects[parameter].items():
+                if effect.significant:
+                    size = effect.per_tolerance if effect.per_tolerance is not None else (
+                        effect.estimate / effect.se)
+                    score[VALUE_GROUPS[value]] += abs(size)
+            if any(score.values()):
+                groups[parameter] = max(score, key=score.get)
+        return groups
 
     def _z(self, parameter: str) -> np.ndarray:
         """The significant effects in standard errors, 0 elsewhere: the direction in which
@@ -115,6 +134,7 @@ class Sensitivity:
             "density_noise_per_test_kg_m3": self.density_noise_kg_m3,
             "lines": self.lines, "tests": self.tests,
             "recommendation": self.recommendation(),
+            "stage_groups": self.stage_groups(),
         }
 
 

@@ -29,7 +29,8 @@ from yadecal.config import astm_warning
 @jobs_option
 def sensitivity(config: Path, out: Path, jobs):
     """Measure the effect of every [calibration.parameters] entry of CONFIG on every value
-    its tests give: peak phi and c, and the residual ones when the tests run past the peak.
+    its tests give: peak phi and c, the residual ones when the tests run past the peak,
+    and the bulk density after consolidation.
 
     Two lines of new seeds at the start point, then one line at each bound of each
     parameter (the others at their start). An effect is the change from the lower bound to
