@@ -32,8 +32,6 @@ def card_data(config: Config, outcome: Outcome) -> dict:
     friction, the contact-law flags and what the calibration found (intervals, verdicts)."""
     calibrated = config.with_material(**outcome.parameters)
     material, particles = calibrated.material, calibrated.particles
-    cohesive = material.normal_cohesion > 0 or material.shear_cohesion > 0
-    rolling = material.rolling_eta > 0
     wall_friction = {wall: config.walls.friction(wall) for wall in WALLS}
     return json_safe({
         "yadecal_version": __version__,
@@ -41,40 +39,7 @@ def card_data(config: Config, outcome: Outcome) -> dict:
         "material": calibrated.to_dict()["material"],
         "density": particles.density,
         "walls": {f"{wall}_friction_deg": angle for wall, angle in wall_friction.items()},
-        "yade": {
-            "particle_material": {
-                "class": "CohFrictMat", "label": "grains",
-                "young": material.young, "poisson": material.poisson,
-                "frictionAngle": math.radians(material.friction_deg),
-                "density": particles.density, "isCohesive": cohesive,
-                "normalCohesion": material.normal_cohesion,
-                "shearCohesion": material.shear_cohesion,
-                "momentRotationLaw": rolling, "etaRoll": material.rolling_eta,
-                "alphaKr": material.rolling_stiffness,
-            },
-            "wall_materials": {
-                wall: {
-                    "class": "CohFrictMat", "label": "wall_" + wall,
-                    "young": material.young, "poisson": material.poisson,
-                    "frictionAngle": math.radians(angle), "density": particles.density,
-                    "isCohesive": False, "momentRotationLaw": False,
-                }
-                for wall, angle in wall_friction.items()
-            },
-            "wall_friction": {"class": "MatchMaker", "algo": "min",
-                              "frictionAngle": {wall: math.radians(angle)
-                                                for wall, angle in wall_friction.items()}},
-            "geometry_functors": {"test": list(TEST_GEOMETRY_FUNCTORS),
-                                  "card": list(CARD_GEOMETRY_FUNCTORS),
-                                  "updateRotations": False},
-            "Ip2_CohFrictMat_CohFrictMat_CohFrictPhys": {
-                "setCohesionNow": False, "setCohesionOnNewContacts": False,
-                "bond_existing_contacts_once": cohesive,
-            },
-            "Law2_ScGeom6D_CohFrictPhys_CohesionMoment": {
-                "useIncrementalForm": True, "always_use_moment_law": rolling,
-            },
-        },
+        "yade": _yade_objects(material, particles.density, wall_friction),
         "protocol": {
             "preparation_friction_deg": preparation_friction_deg(calibrated),
             "consolidation_friction_deg": consolidation_friction_deg(calibrated),
@@ -90,6 +55,47 @@ def card_data(config: Config, outcome: Outcome) -> dict:
         "macros": outcome.macros,
         "n_simulations": outcome.n_simulations,
     })
+
+
+def _yade_objects(material, density: float, wall_friction: dict[str, float]) -> dict:
+    """The YADE objects of the card: the materials, the wall-friction MatchMaker, the
+    functors and the contact-law flags the tests ran with."""
+    cohesive = material.normal_cohesion > 0 or material.shear_cohesion > 0
+    rolling = material.rolling_eta > 0
+    return {
+        "particle_material": {
+            "class": "CohFrictMat", "label": "grains",
+            "young": material.young, "poisson": material.poisson,
+            "frictionAngle": math.radians(material.friction_deg),
+            "density": density, "isCohesive": cohesive,
+            "normalCohesion": material.normal_cohesion,
+            "shearCohesion": material.shear_cohesion,
+            "momentRotationLaw": rolling, "etaRoll": material.rolling_eta,
+            "alphaKr": material.rolling_stiffness,
+        },
+        "wall_materials": {
+            wall: {
+                "class": "CohFrictMat", "label": "wall_" + wall,
+                "young": material.young, "poisson": material.poisson,
+                "frictionAngle": math.radians(angle), "density": density,
+                "isCohesive": False, "momentRotationLaw": False,
+            }
+            for wall, angle in wall_friction.items()
+        },
+        "wall_friction": {"class": "MatchMaker", "algo": "min",
+                          "frictionAngle": {wall: math.radians(angle)
+                                            for wall, angle in wall_friction.items()}},
+        "geometry_functors": {"test": list(TEST_GEOMETRY_FUNCTORS),
+                              "card": list(CARD_GEOMETRY_FUNCTORS),
+                              "updateRotations": False},
+        "Ip2_CohFrictMat_CohFrictMat_CohFrictPhys": {
+            "setCohesionNow": False, "setCohesionOnNewContacts": False,
+            "bond_existing_contacts_once": cohesive,
+        },
+        "Law2_ScGeom6D_CohFrictPhys_CohesionMoment": {
+            "useIncrementalForm": True, "always_use_moment_law": rolling,
+        },
+    }
 
 
 def _literal(value: object) -> str:

@@ -306,39 +306,15 @@ class Evidence:
             for u, sigma, tau in self.rows.values()
         )
         line = fits[0] if len(fits) == 1 else StackedFit(fits)
-        model = self._with_locus(line, center, locality)
-        return model if self.problem.target.density is None else WithDensity(
-            model, self._density_fit(center, locality))
+        model = _with_locus(self.problem, line, self.preshears, center, self.cohesive(),
+                            locality)
+        if self.problem.target.density is None:
+            return model
+        return WithDensity(model, _density_fit(self.problem, self.densities, center,
+                                               self.cohesive(), locality))
 
     def cohesive(self) -> tuple[int, ...]:
         return tuple(i for i, name in enumerate(self.names) if name in COHESION_PARAMETERS)
-
-    def _with_locus(self, line, center: np.ndarray, locality: float):
-        """The line model, with the target's yield-locus values when it names some."""
-        names = tuple(t.name for t in self.problem.target.locus)
-        if not names:
-            return line
-        if not NEEDS_PRESHEAR & set(names):
-            return LocusFit(line, None, names, self.problem.preshear_normal_stress_pa)
-        if not self.preshears:
-            raise CalibrationError(
-                f"the target names {' and '.join(names)}, which need the pre-shear, but no "
-                'test reported one: set shear.procedure = "jenike"'
-            )
-        us, taus = zip(*self.preshears.values(), strict=True)
-        preshear = fit_preshear_model(np.array(us), np.array(taus), center, self.cohesive(),
-                                      locality)
-        return LocusFit(line, preshear, names, self.problem.preshear_normal_stress_pa)
-
-    def _density_fit(self, center: np.ndarray, locality: float):
-        u, sigma, density = self.densities
-        if not density:
-            raise CalibrationError(
-                "the target names the bulk density, but no test reported one (a journal of "
-                "an earlier version holds none): measure the lines again in a new --out")
-        return fit_density_model(np.array(u), np.array(sigma), np.array(density), center,
-                                 self.problem.target.density.normal_stress_pa,
-                                 self.cohesive(), locality)
 
     def line_values(self, m: Measurement) -> np.ndarray:
         """The target's values on the line's own fit: (phi, c) of each strength, then its
@@ -362,3 +338,32 @@ class Evidence:
             values.append(line_density(m.densities(),
                                        self.problem.target.density.normal_stress_pa)[0])
         return np.array(values)
+
+
+def _with_locus(problem: Problem, line, preshears: dict, center: np.ndarray,
+                cohesive: tuple[int, ...], locality: float):
+    """The line model, with the target's yield-locus values when it names some."""
+    names = tuple(t.name for t in problem.target.locus)
+    if not names:
+        return line
+    if not NEEDS_PRESHEAR & set(names):
+        return LocusFit(line, None, names, problem.preshear_normal_stress_pa)
+    if not preshears:
+        raise CalibrationError(
+            f"the target names {' and '.join(names)}, which need the pre-shear, but no "
+            'test reported one: set shear.procedure = "jenike"'
+        )
+    us, taus = zip(*preshears.values(), strict=True)
+    preshear = fit_preshear_model(np.array(us), np.array(taus), center, cohesive, locality)
+    return LocusFit(line, preshear, names, problem.preshear_normal_stress_pa)
+
+
+def _density_fit(problem: Problem, densities: tuple[list, list, list], center: np.ndarray,
+                 cohesive: tuple[int, ...], locality: float):
+    u, sigma, density = densities
+    if not density:
+        raise CalibrationError(
+            "the target names the bulk density, but no test reported one (a journal of "
+            "an earlier version holds none): measure the lines again in a new --out")
+    return fit_density_model(np.array(u), np.array(sigma), np.array(density), center,
+                             problem.target.density.normal_stress_pa, cohesive, locality)

@@ -118,53 +118,24 @@ def identify(
     for i in columns:
         notes[i] = "not identified: too few tests to estimate their noise"
     if columns and fit is not None and math.isfinite(fit.noise_sd_pa):
-        center = fit.center
-        scaled = fit.jacobian()[:, columns] / tolerances[:, None]
-        left, gains, right = np.linalg.svd(scaled, full_matrices=True)
-        noise = _gain_se(fit, columns, tolerances, left, right[:len(gains)])
-        seen = [
-            k for k, gain in enumerate(gains)
-            if gain >= max(VALLEY_GAIN, VALLEY_SIGMAS * noise[k])
-        ]
-        blind = right[len(seen):]  # rows: directions in u the model cannot see
-        inverse = right[seen].T @ np.diag(1.0 / gains[seen]) @ left[:, seen].T
-        residual = (fit.macros(center) - target) / tolerances
-        root = center.copy()
-        root[columns] = np.clip(center[columns] - inverse @ residual, 0.0, 1.0)
-        gradient = fit.macro_gradient(root) / tolerances[:, None]
-        at_root = gradient @ fit.covariance @ gradient.T
-        if target_error is not None:  # the root moves with the target: d root / d goal = inverse
-            error = np.asarray(target_error, dtype=float)
-            goal_covariance = np.diag(error**2) if error.ndim == 1 else error
-            at_root = at_root + goal_covariance / np.outer(tolerances, tolerances)
-        covariance = _root_covariance(fit, root, columns, tolerances, inverse, at_root)
+        root, blind, covariance = _root(fit, columns, target, tolerances, target_error)
         unbounded = covariance is None
         if unbounded:
             covariance = np.diag(np.full(len(columns), math.inf))
         sd = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
         for k, i in enumerate(columns):
-            parameter = parameters[i]
-            estimate[i] = parameter.from_unit(root[i])
+            estimate[i] = parameters[i].from_unit(root[i])
             share = float(np.max(np.abs(blind[:, k]))) if len(blind) else 0.0
             if share > VALLEY_SHARE:
                 notes[i] = _blind_note(blind, k, columns, names)
-                continue
-            if unbounded:
+            elif unbounded:
                 notes[i] = ("not identified: the model's slopes are too uncertain to bound an "
                             "interval (tests that vary the parameters further apart would)")
-                continue
-            reach_low, reach_high = _blind_reach(root[columns], blind, k)
-            low = max(root[i] - CONFIDENCE_Z * sd[k] + reach_low, 0.0)
-            high = min(root[i] + CONFIDENCE_Z * sd[k] + reach_high, 1.0)
-            interval[i] = (parameter.from_unit(low), parameter.from_unit(high))
-            if high - low < IDENTIFIED_WIDTH:
-                identified.add(i)
-                notes[i] = "identified"
             else:
-                notes[i] = (
-                    f"not identified: the interval spans {high - low:.0%} of the range "
-                    f"(identified below {IDENTIFIED_WIDTH:.0%})"
-                )
+                reach = _blind_reach(root[columns], blind, k)
+                interval[i], notes[i] = _interval(parameters[i], root[i], sd[k], reach)
+                if notes[i] == "identified":
+                    identified.add(i)
         valleys = _valleys(parameters, columns, root, blind, covariance, names)
     reports = tuple(
         ParameterReport(
@@ -175,6 +146,43 @@ def identify(
         for i in range(len(parameters))
     )
     return Identification(reports, tuple(valleys))
+
+
+def _interval(parameter: Parameter, root: float, sd: float, reach: tuple[float, float]
+              ) -> tuple[tuple[float, float], str]:
+    """The 95% interval of a parameter (in its units) from the root's scaled value, its
+    standard error and how far the blind directions reach; and its verdict."""
+    low = max(root - CONFIDENCE_Z * sd + reach[0], 0.0)
+    high = min(root + CONFIDENCE_Z * sd + reach[1], 1.0)
+    interval = (parameter.from_unit(low), parameter.from_unit(high))
+    if high - low < IDENTIFIED_WIDTH:
+        return interval, "identified"
+    return interval, (f"not identified: the interval spans {high - low:.0%} of the range "
+                      f"(identified below {IDENTIFIED_WIDTH:.0%})")
+
+
+def _root(fit, columns, target, tolerances, target_error):
+    """The point matching the target exactly on the model (one Gauss-Newton step over the
+    directions it sees), the directions it cannot see (rows, in u), and the root's
+    covariance over `columns` (None: unbounded)."""
+    center = fit.center
+    scaled = fit.jacobian()[:, columns] / tolerances[:, None]
+    left, gains, right = np.linalg.svd(scaled, full_matrices=True)
+    noise = _gain_se(fit, columns, tolerances, left, right[:len(gains)])
+    seen = [k for k, gain in enumerate(gains)
+            if gain >= max(VALLEY_GAIN, VALLEY_SIGMAS * noise[k])]
+    blind = right[len(seen):]
+    inverse = right[seen].T @ np.diag(1.0 / gains[seen]) @ left[:, seen].T
+    residual = (fit.macros(center) - target) / tolerances
+    root = center.copy()
+    root[columns] = np.clip(center[columns] - inverse @ residual, 0.0, 1.0)
+    gradient = fit.macro_gradient(root) / tolerances[:, None]
+    at_root = gradient @ fit.covariance @ gradient.T
+    if target_error is not None:  # the root moves with the target: d root / d goal = inverse
+        error = np.asarray(target_error, dtype=float)
+        goal_covariance = np.diag(error**2) if error.ndim == 1 else error
+        at_root = at_root + goal_covariance / np.outer(tolerances, tolerances)
+    return root, blind, _root_covariance(fit, root, columns, tolerances, inverse, at_root)
 
 
 def _root_covariance(fit, root, columns, tolerances, inverse, at_root) -> np.ndarray | None:

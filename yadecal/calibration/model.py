@@ -286,18 +286,10 @@ def fit_local_model(
     precision = np.array([level_precision[float(level)] for level in sigma])
     while True:
         fit = weighted_fit(design(columns, curved), tau, weights, precision)
-        coefficients, covariance = fit[0], fit[1]
-        half, m = len(coefficients) // 2, len(columns)
-        weakest = None
-        for k, j in enumerate(curved):
-            a, b = 1 + m + k, half + 1 + m + k
-            z = max(abs(coefficients[i]) / math.sqrt(covariance[i, i]) if covariance[i, i] > 0
-                    else math.inf for i in (a, b))
-            if not z >= CURVATURE_SIGMAS and (weakest is None or z < weakest[0]):
-                weakest = (z, j)
+        weakest = _weakest_curvature(fit[0], fit[1], len(columns), curved)
         if weakest is None:
             break
-        curved.remove(weakest[1])
+        curved.remove(weakest)
     coefficients, covariance, variance, gram, meat, dof = fit
     repeat_variance, repeat_dof = repeat_noise(u, sigma, tau, weights * precision, weights)
     return LocalFit(
@@ -306,6 +298,19 @@ def fit_local_model(
         effective_tests=float(np.sum(locality_weight(du, locality))),
         repeat_noise_sd_pa=math.sqrt(repeat_variance), repeat_dof=repeat_dof,
     )
+
+
+def _weakest_curvature(coefficients, covariance, m: int, curved: list[int]) -> int | None:
+    """The curved parameter whose quadratic terms (in a and in b) are least sure, when both
+    are within CURVATURE_SIGMAS standard errors of 0; None when every one is measured."""
+    half = len(coefficients) // 2
+    weakest = None
+    for k, j in enumerate(curved):
+        z = max(abs(coefficients[i]) / math.sqrt(covariance[i, i]) if covariance[i, i] > 0
+                else math.inf for i in (1 + m + k, half + 1 + m + k))
+        if not z >= CURVATURE_SIGMAS and (weakest is None or z < weakest[0]):
+            weakest = (z, j)
+    return None if weakest is None else weakest[1]
 
 
 def repeat_noise(u, sigma, tau, weights, locality) -> tuple[float, float]:

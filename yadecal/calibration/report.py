@@ -196,10 +196,8 @@ def psd_lines(particles) -> list[str]:
     return lines
 
 
-def report_markdown(config: Config, outcome: Outcome, final: FinalLines, hours: float) -> str:
-    """report.md: target against achieved, parameters, scene, tests and cost on one page."""
-    strength = config.target.strength
-    pooled = final.pooled.fits.get(strength)
+def _achieved_rows(outcome: Outcome, final: FinalLines, strength: str) -> list[str]:
+    """The table of every matched value against its target, and the pooled final line."""
     rows = ["| value | target ± tolerance | local model ± 95% | within |",
             "|---|---|---|---|"]
     for macro in outcome.macros:
@@ -208,10 +206,18 @@ def report_markdown(config: Config, outcome: Outcome, final: FinalLines, hours: 
         rows.append(f"| {macro['name']} [{macro['unit']}] | {macro['target']:{spec}} ± "
                     f"{macro['tolerance']:{spec}} | {_pm(macro['value'], macro['se'], spec)} | "
                     f"{'yes' if within else 'no'} |")
+    pooled = final.pooled.fits.get(strength)
     if pooled is not None:
         rows.append(f"| pooled line of the {final.n_tests()} tests at the calibrated point | | "
                     f"φ {_pm(pooled.phi_deg, pooled.phi_se_deg, '.2f')} deg, "
                     f"c {_pm(pooled.c_pa, pooled.c_se_pa, '.4g')} Pa | |")
+    return rows
+
+
+def report_markdown(config: Config, outcome: Outcome, final: FinalLines, hours: float) -> str:
+    """report.md: target against achieved, parameters, scene, tests and cost on one page."""
+    strength = config.target.strength
+    rows = _achieved_rows(outcome, final, strength)
     parameters = ["| parameter | calibrated | 95% interval | verdict |", "|---|---|---|---|"]
     for report in outcome.identification.parameters:
         parameters.append(f"| {report.name} | {report.value:.6g} | {report.low:.4g} .. "

@@ -88,6 +88,44 @@ def _fit_label(strength: str, fit: LineFit) -> str:
     )
 
 
+def _plot_strength(ax, ok: pd.DataFrame, strength: str, fit: LineFit | None,
+                   sigma_line: np.ndarray) -> None:
+    """One strength's tests, its per-level means with their spread and, when fitted, its
+    line with the 95% band."""
+    column = f"{strength}_shear_stress_pa"
+    colour = STRENGTH_COLOURS[strength]
+    ax.plot(
+        ok["normal_stress_pa"] * KPA,
+        ok[column] * KPA,
+        "o",
+        color=colour,
+        alpha=0.4,
+        markersize=4,
+        label=f"{strength} tests",
+    )
+    by_level = ok.groupby("normal_stress_pa")[column].agg(["mean", "std"])
+    ax.errorbar(
+        by_level.index.to_numpy() * KPA,
+        by_level["mean"] * KPA,
+        yerr=by_level["std"].fillna(0.0) * KPA,
+        fmt="s",
+        color=colour,
+        capsize=4,
+        markersize=6,
+    )
+    if fit is None:
+        return
+    ax.plot(
+        sigma_line * KPA,
+        fit.predict(sigma_line) * KPA,
+        color=colour,
+        label=_fit_label(strength, fit),
+    )
+    lo, hi = fit.confidence_band(sigma_line)
+    if np.isfinite(lo).all() and np.isfinite(hi).all():
+        ax.fill_between(sigma_line * KPA, lo * KPA, hi * KPA, color=colour, alpha=0.2)
+
+
 def plot_failure_line(
     tests: pd.DataFrame,
     fits: dict[str, LineFit],
@@ -104,39 +142,7 @@ def plot_failure_line(
 
     fig, ax = plt.subplots(figsize=(7, 5))
     for strength in STRENGTHS:
-        column = f"{strength}_shear_stress_pa"
-        colour = STRENGTH_COLOURS[strength]
-        ax.plot(
-            ok["normal_stress_pa"] * KPA,
-            ok[column] * KPA,
-            "o",
-            color=colour,
-            alpha=0.4,
-            markersize=4,
-            label=f"{strength} tests",
-        )
-        by_level = ok.groupby("normal_stress_pa")[column].agg(["mean", "std"])
-        ax.errorbar(
-            by_level.index.to_numpy() * KPA,
-            by_level["mean"] * KPA,
-            yerr=by_level["std"].fillna(0.0) * KPA,
-            fmt="s",
-            color=colour,
-            capsize=4,
-            markersize=6,
-        )
-        fit = fits.get(strength)
-        if fit is None:
-            continue
-        ax.plot(
-            sigma_line * KPA,
-            fit.predict(sigma_line) * KPA,
-            color=colour,
-            label=_fit_label(strength, fit),
-        )
-        lo, hi = fit.confidence_band(sigma_line)
-        if np.isfinite(lo).all() and np.isfinite(hi).all():
-            ax.fill_between(sigma_line * KPA, lo * KPA, hi * KPA, color=colour, alpha=0.2)
+        _plot_strength(ax, ok, strength, fits.get(strength), sigma_line)
 
     if target is not None:
         phi_deg, c_pa = target
