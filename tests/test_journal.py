@@ -3,6 +3,7 @@ header that keeps a journal to the config that made it."""
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ import pytest
 from yadecal.calibration import journal as journal_module
 from yadecal.calibration.journal import Journal, JournalMismatch
 
+ROOT = Path(__file__).resolve().parent.parent
 POINT = {"friction_deg": 0.1 + 0.2, "cohesion": 500.0}
 RESULT = {"phi_deg": 31.5, "c_pa": 480.0, "phi_se_deg": math.nan, "c_se_pa": 12.0, "n_tests": 16}
 
@@ -149,3 +151,21 @@ def test_an_empty_journal_or_a_torn_header_starts_anew(tmp_path, left):
     assert journal.records == []
     assert json.loads(path.read_text()) == json.loads(json.dumps({"fingerprint": FINGERPRINT}))
     assert Journal(path, FINGERPRINT).records == []
+
+
+def test_a_journal_from_before_a_key_existed_resumes_if_the_key_is_at_its_default(tmp_path):
+    """Every new [target] key (here the density's) would otherwise refuse each older
+    journal: a key the header lacks counts at its default, and only there."""
+    from yadecal.calibration.run import journal_fingerprint
+    from yadecal.config import key_defaults, load_config
+
+    config = load_config(ROOT / "campaigns" / "quickstart.toml")
+    current = journal_fingerprint(config, "2023.02a")
+    assert current["target.bulk_density_se_kg_m3"] == 0.0
+    older = {key: value for key, value in current.items() if "bulk_density" not in key}
+    path = tmp_path / "journal.jsonl"
+    Journal(path, older).append(POINT, RESULT)
+    assert Journal(path, current, key_defaults()).lookup(POINT) is not None
+    changed = current | {"target.bulk_density_se_kg_m3": 5.0}
+    with pytest.raises(JournalMismatch, match=r"target.bulk_density_se_kg_m3 differs \(0 vs 5\)"):
+        Journal(path, changed, key_defaults())

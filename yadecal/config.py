@@ -8,7 +8,7 @@ file, key and fix.
 
 import math
 import os
-from dataclasses import dataclass, fields, is_dataclass, replace
+from dataclasses import MISSING, dataclass, fields, is_dataclass, replace
 
 from yadecal.psd import SieveTable, TableError, read_sieve_csv
 from yadecal.scheduler_values import (
@@ -603,6 +603,18 @@ class Config:
             for f in fields(self)
             if f.name != "source" and (section := getattr(self, f.name)) is not None
         }
+
+
+def key_defaults() -> dict[str, object]:
+    """Every key's default, as dotted keys ("shear.damping"), where it has one: a journal
+    written before a key existed reads as if it had held the key at its default."""
+    defaults = {}
+    for name, section in _SECTIONS.items():
+        for f in fields(section):
+            if "check" in f.metadata and f.default is not MISSING and f.default is not None:
+                value = list(f.default) if isinstance(f.default, tuple) else f.default
+                defaults[f"{name}.{f.name}"] = value
+    return defaults
 
 
 def _table(section) -> dict:

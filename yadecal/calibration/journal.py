@@ -52,12 +52,14 @@ _UNSET = object()
 _SHOWN_DIFFERENCES = 4  # one line, however many keys differ
 
 
-def _differences(journaled: dict, current: dict) -> list[str]:
-    """'key differs (journaled vs current)' for every key whose value is not the same."""
+def _differences(journaled: dict, current: dict, defaults: dict) -> list[str]:
+    """'key differs (journaled vs current)' for every key whose value is not the same; a key
+    one side lacks (a version before or after it existed) counts at its default."""
     keys = [*current, *(key for key in journaled if key not in current)]
     found = []
     for key in keys:
-        old, new = journaled.get(key, _UNSET), current.get(key, _UNSET)
+        default = defaults.get(key, _UNSET)
+        old, new = journaled.get(key, default), current.get(key, default)
         if old != new:
             shown = ["unset" if value is _UNSET else _show(value) for value in (old, new)]
             found.append(f"{key} differs ({shown[0]} vs {shown[1]})")
@@ -87,9 +89,12 @@ class Journal:
     before anything is written.
     """
 
-    def __init__(self, path: str | os.PathLike[str], fingerprint: dict | None = None):
+    def __init__(self, path: str | os.PathLike[str], fingerprint: dict | None = None,
+                 defaults: dict | None = None):
+        """`defaults`: the value a fingerprint key has when a header lacks it."""
         self.path = Path(path)
         self.fingerprint = _normalised(fingerprint or {})
+        self.defaults = _normalised(defaults or {})
         self.records: list[dict] = []
         self._index: dict[tuple[tuple[str, float], ...], dict] = {}
         if self.path.exists():
@@ -125,7 +130,7 @@ class Journal:
                 f"{self.path} has no header saying which config made it (an older yadecal wrote "
                 "it), so its results may belong to another config"
             )
-        differences = _differences(header["fingerprint"], self.fingerprint)
+        differences = _differences(header["fingerprint"], self.fingerprint, self.defaults)
         if differences:
             more = len(differences) - _SHOWN_DIFFERENCES
             shown = ", ".join(differences[:_SHOWN_DIFFERENCES]) + (

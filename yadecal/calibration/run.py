@@ -31,7 +31,7 @@ from yadecal.calibration.problem import DensityTarget, LocusTarget, point_key
 from yadecal.calibration.reach import BoundLine, Reach, bound_points, estimate_reach
 from yadecal.calibration.report import FinalLines, core_hours, plot_final_lines, write_summary
 from yadecal.calibration.sensitivity import Sensitivity, study
-from yadecal.config import Config
+from yadecal.config import Config, key_defaults
 from yadecal.line.failure_line import LineRun, design, fit_records, write_outputs
 from yadecal.sim.engine import find_engine
 from yadecal.sim.executors import Executor
@@ -208,6 +208,13 @@ class YadeEvaluator:
         return self.lines[key]
 
 
+def open_journal(config: Config, out: Path) -> Journal:
+    """out's journal for this config: refused (JournalMismatch) when another config made it;
+    a key added since it was written counts at its default."""
+    version = find_engine(config.yade.executable).version
+    return Journal(out / "journal.jsonl", journal_fingerprint(config, version), key_defaults())
+
+
 def run_calibration(
     config: Config, out: Path, executor: Executor, log
 ) -> tuple[Outcome, Counter[str]]:
@@ -215,8 +222,7 @@ def run_calibration(
 
     Raises JournalMismatch before anything runs when out's journal belongs to another config.
     """
-    version = find_engine(config.yade.executable).version
-    journal = Journal(out / "journal.jsonl", journal_fingerprint(config, version))
+    journal = open_journal(config, out)
     store = RunStore(out / "runs")
     evaluator = YadeEvaluator(config, store, executor)
     problem = dataclasses.replace(problem_of(config), stage_groups=measured_stages(config, out,
@@ -248,8 +254,7 @@ def measured_stages(config: Config, out: Path, log) -> tuple[tuple[str, str], ..
 
 def run_pilot(config: Config, out: Path, executor: Executor, jobs: int, log) -> Plan:
     """`calibrate --plan`: PILOT_LINES lines of new seeds at the start, journaled in out."""
-    version = find_engine(config.yade.executable).version
-    journal = Journal(out / "journal.jsonl", journal_fingerprint(config, version))
+    journal = open_journal(config, out)
     evaluator = YadeEvaluator(config, RunStore(out / "runs"), executor)
     problem = problem_of(config)
     start = {p.name: float(p.start) for p in problem.parameters}
@@ -273,8 +278,7 @@ def _bound_lines(config: Config, out: Path, executor: Executor, log
                  ) -> tuple[Problem, list[Measurement], list[BoundLine]]:
     """The pilot's lines at the start and one line at each bound of each parameter,
     journaled (so `--plan` and `sensitivity` replay each other's)."""
-    version = find_engine(config.yade.executable).version
-    journal = Journal(out / "journal.jsonl", journal_fingerprint(config, version))
+    journal = open_journal(config, out)
     evaluator = YadeEvaluator(config, RunStore(out / "runs"), executor)
     problem = problem_of(config)
     bounds = bound_points(problem)
