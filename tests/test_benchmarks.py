@@ -517,3 +517,28 @@ def test_lab_limit_carries_the_target_error_through_the_slopes():
     widths = lab_limited_widths(calibration, parameters)
     assert widths["friction_deg"] == pytest.approx(2 * 1.96 * 1.0 / 0.5 / 40, rel=1e-6)
     assert widths["cohesion"] == pytest.approx(2 * 1.96 * 500 / 0.1 / 1e6, rel=1e-6)
+
+
+def test_the_three_parameter_target_comes_from_the_truth_line_and_loads(tmp_path):
+    from benchmarks import three_target
+    from yadecal.calibration.run import problem_of
+    from yadecal.config import load_config
+
+    def fit(phi, c):
+        return {"phi_deg": phi, "c_pa": c, "phi_se_deg": 0.8, "c_se_pa": 500.0,
+                "slope": math.tan(math.radians(phi)), "slope_c_cov": -1e-2}
+
+    line = {"peak": fit(25.0, 6000.0), "residual": fit(26.0, -100.0),
+            "bulk_density_kg_m3": {"20000.0": {"mean": 1550.0, "sd": 4.0, "n": 4},
+                                   "10000.0": {"mean": 1540.0, "sd": 6.0, "n": 4}}}
+    (tmp_path / "line.json").write_text(json.dumps(line))
+    out = tmp_path / "calibration.toml"
+    base = benchlib.ROOT / "benchmarks/configs/astm_three_calibration.toml"
+    three_target.main([str(tmp_path / "line.json"), str(base), str(out)])
+    target = problem_of(load_config(out)).target
+    assert target.residual.c_pa == 0.0 and target.residual.c_tol_pa == 500.0
+    assert abs(target.phi_c_cov_deg_pa) <= 0.8 * 500.0
+    assert (target.density.value, target.density.normal_stress_pa) == (1540.0, 10000.0)
+    assert target.density.se == 3.0 and target.density.tolerance == 15.4
+    assert [p.name for p in problem_of(load_config(out)).parameters] == [
+        "friction_deg", "rolling_eta", "cohesion"]
