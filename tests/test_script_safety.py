@@ -17,8 +17,11 @@ import math
 import random
 import re
 import struct
+import subprocess
+import sys
 from collections import Counter
 from importlib import resources
+from pathlib import Path
 
 import jinja2
 import jinja2.meta
@@ -77,6 +80,8 @@ JENIKE_ONLY = {
     for name in re.findall(r"^([A-Z][A-Z0-9_]*) = \{\{", block, re.M)
 }
 PROCEDURES = {"direct": {}, "jenike": {"procedure": "jenike", "preshear_normal_stress": 4e4}}
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def _procedure_config(procedure: str):
@@ -452,3 +457,42 @@ def test_missing_attribute_raises():
     context["box"] = dataclasses.make_dataclass("Box", ["length", "width"])(0.01, 0.01)
     with pytest.raises(jinja2.UndefinedError, match="height"):
         _render_template(context)
+
+
+def _every_script() -> dict[str, str]:
+    """Every mode of the script for the tiny scene, a cohesive and rolling one, a sieve
+    table and the Jenike procedure."""
+    from yadecal.config import load_config
+
+    configs = {
+        "tiny": tiny_config(),
+        "bonded": tiny_config(material={"normal_cohesion": 1e5, "shear_cohesion": 1e5,
+                                        "rolling_eta": 0.1}),
+        "sieve": load_config(ROOT / "campaigns" / "tiny_psd.toml"),
+        "jenike": tiny_config(shear={"procedure": "jenike", "preshear_normal_stress": 4e4}),
+    }
+    scripts = {}
+    for name, config in configs.items():
+        modes = ("test", "prepare", "consolidate") + (
+            ("preshear",) if config.shear.procedure == "jenike" else ())
+        for mode in modes:
+            stress = None if mode == "prepare" else config.shear.normal_stresses[0]
+            scripts[f"{name}_{mode}.py"] = render_shear_script(
+                config, stress, 1, mode=mode,
+                consolidated_file=None if mode == "prepare" else "consolidated.xml",
+                presheared_file="presheared.xml" if mode == "preshear" else None)
+    return scripts
+
+
+def test_every_rendered_script_passes_the_projects_lint(tmp_path):
+    """The scripts YADE runs are code a user reads too: each mode's imports are the ones its
+    phases use, and ruff's rules of the project hold, but for YADE's star import (its own
+    namespace), printf-style messages and long lines (a rendered list is one line)."""
+    for name, text in _every_script().items():
+        (tmp_path / name).write_text(text)
+    done = subprocess.run(
+        [sys.executable, "-m", "ruff", "check", "--no-cache", "--isolated", "--line-length",
+         "100", "--select", "E,F,W,I,B,UP", "--ignore", "F403,F405,UP031,E501",
+         "--target-version", "py311", str(tmp_path)],
+        capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr
