@@ -20,7 +20,7 @@ from yadecal.calibration.calibrator import Status, calibrate
 from yadecal.calibration.density_model import fit_density_model, line_density
 from yadecal.calibration.evidence import Measurement
 from yadecal.calibration.problem import DENSITY, DensityTarget, Target
-from yadecal.calibration.reach import BoundLine
+from yadecal.calibration.reach import BoundLine, estimate_reach
 from yadecal.calibration.run import measured_stages, problem_of
 from yadecal.calibration.sensitivity import study
 from yadecal.config import load_config
@@ -209,3 +209,26 @@ max = 1e5
     (tmp_path / "sensitivity.json").write_text("{not json")
     assert measured_stages(config, tmp_path, said.append) == ()
     assert said[-1].startswith("stages by name:")
+
+
+def test_the_plan_tells_a_density_the_bounds_cannot_pack_before_the_calibration():
+    """A density below what friction and rolling_eta at their upper bounds give (the loosest
+    packing of the double): unreachable, naming the bulk density."""
+    problem = packing.packing_problem()
+    loosest = packing.density({"friction_deg": 45.0, "rolling_eta": 0.5}, packing.STRESSES[0])
+    problem = dataclasses.replace(problem, target=dataclasses.replace(
+        problem.target, density=DensityTarget(loosest - 100.0, 5.0, packing.STRESSES[0])))
+    double = packing.PackingShearDouble()
+
+    def measured(point: dict, replicate: int) -> Measurement:
+        line = double.line(point, replicate)
+        return Measurement(line.phi_deg, line.c_pa, line.phi_se_deg, line.c_se_pa,
+                           line.n_tests, tuple(line.tests))
+
+    start = {p.name: p.start for p in problem.parameters}
+    reach = estimate_reach(problem, [measured(start, r) for r in (0, 1)],
+                           [BoundLine(p, side, measured(start | {p.name: getattr(p, side)}, 2))
+                            for p in problem.parameters for side in ("min", "max")])
+    assert [value.name for value in reach.values][-1] == DENSITY
+    assert len(reach.unreachable) == 1 and reach.unreachable[0].startswith(
+        f"{DENSITY} {loosest - 100.0:.3g} kg/m3 is below what"), reach.unreachable

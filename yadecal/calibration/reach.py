@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from yadecal.calibration.density_model import line_density
 from yadecal.calibration.diagnosis import NOISE_SIGMAS, parameter_to_add
 from yadecal.calibration.evidence import Measurement
 from yadecal.calibration.problem import Parameter, Problem
@@ -90,7 +91,8 @@ def bound_points(problem: Problem) -> list[tuple[Parameter, str, dict[str, float
 def _line_values(problem: Problem, measurements: list[Measurement]) -> tuple[np.ndarray,
                                                                              np.ndarray]:
     """phi and c of every target line (peak, then residual) fitted to the tests of the
-    measurements pooled, with their standard errors; nan where no line can be fitted."""
+    measurements pooled, and the density when the target names it, with their standard
+    errors; nan where no line can be fitted."""
     values, errors = [], []
     for strength in problem.strengths:
         pairs = [pair for m in measurements for pair in m.strengths(strength)]
@@ -102,7 +104,19 @@ def _line_values(problem: Problem, measurements: list[Measurement]) -> tuple[np.
             continue
         values += [fit.phi_deg, fit.c_pa]
         errors += [fit.phi_se_deg, fit.c_se_pa]
+    if problem.target.density is not None:
+        density = line_density([pair for m in measurements for pair in m.densities()],
+                               problem.target.density.normal_stress_pa)
+        values.append(density[0])
+        errors.append(density[1])
     return np.array(values), np.array(errors)
+
+
+def _reached(problem: Problem) -> list[int]:
+    """The indices, among the target's values, of those the reach estimates: every line's
+    phi and c, and the density (the last value) when the target names it."""
+    lines = list(range(2 * len(problem.strengths)))
+    return lines + [len(problem.target.goal) - 1] * (problem.target.density is not None)
 
 
 def estimate_reach(problem: Problem, pilot: list[Measurement], bounds: list[BoundLine]
@@ -111,10 +125,11 @@ def estimate_reach(problem: Problem, pilot: list[Measurement], bounds: list[Boun
     start, start_se = _line_values(problem, pilot)
     at_bounds = [_line_values(problem, [line.measurement]) for line in bounds]
     target = problem.target
-    count = len(start)
-    names, units = target.names[:count], target.units[:count]
+    indices = _reached(problem)
+    names = [target.names[i] for i in indices]
+    units = [target.units[i] for i in indices]
     reaches = []
-    for k in range(count):
+    for k in range(len(indices)):
         ends = {}
         for direction in (-1.0, 1.0):
             shift, variance, by = 0.0, start_se[k] ** 2, []
@@ -134,9 +149,9 @@ def estimate_reach(problem: Problem, pilot: list[Measurement], bounds: list[Boun
         (low, low_se, low_by), (high, high_se, high_by) = ends[-1.0], ends[1.0]
         reaches.append(ValueReach(names[k], units[k], float(start[k]), low, low_se, low_by,
                                   high, high_se, high_by))
-    unreachable = tuple(sentence for k, reach in enumerate(reaches)
-                        if (sentence := _verdict(problem, reach, target.goal[k],
-                                                 target.tolerance[k])))
+    unreachable = tuple(sentence for i, reach in zip(indices, reaches, strict=True)
+                        if (sentence := _verdict(problem, reach, target.goal[i],
+                                                 target.tolerance[i])))
     tests = sum(line.measurement.n_tests for line in bounds)
     return Reach(tuple(reaches), unreachable, len(bounds), tests)
 
