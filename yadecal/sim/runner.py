@@ -32,6 +32,7 @@ from yadecal.sim.engine import RunOutcome, YadeEngine, find_engine, run_script
 from yadecal.sim.outcomes import FailureKind, TestStatus
 from yadecal.sim.scripts import render_shear_script
 from yadecal.sim.store import RESULT_FILE, RunStore, StoreKind, content_key, write_json_atomic
+from yadecal.sim.test_result import TestResult
 
 SCRIPT_FILE = "shear.py"
 SAMPLE_FILE = "sample.json"
@@ -81,9 +82,16 @@ class ShearTest:
 
 @dataclass(frozen=True)
 class TestRecord:
+    """A test's result (the result.json dict; `test_result` reads it as the typed record),
+    where it ran and whether the store had it already."""
+
     result: dict
     run_dir: Path
     reused: bool
+
+    @property
+    def test_result(self) -> TestResult:
+        return TestResult.from_json(self.result)
 
     @property
     def ok(self) -> bool:
@@ -212,13 +220,14 @@ def run_test(
     engine = find_engine(test.config.yade.executable)
     rendered = _keys(test, engine)
     key = rendered.key
-    found = store.finished(StoreKind.TESTS, key)
+    found = store.finished_test(key)
     if found is not None:
-        return TestRecord(found, store.directory(StoreKind.TESTS, key), reused=True)
+        return TestRecord(found.to_json(), store.directory(StoreKind.TESTS, key), reused=True)
     with store.claim(StoreKind.TESTS, key):
-        found = store.finished(StoreKind.TESTS, key)
+        found = store.finished_test(key)
         if found is not None:
-            return TestRecord(found, store.directory(StoreKind.TESTS, key), reused=True)
+            return TestRecord(found.to_json(), store.directory(StoreKind.TESTS, key),
+                              reused=True)
         on_start()
         run_dir = store.fresh_directory(StoreKind.TESTS, key)
         attempts: list[dict] = []
@@ -245,8 +254,9 @@ def run_test(
             "yade_version": engine.version,
             "reusable": result["status"] not in checks.ENVIRONMENTAL,  # of the reported cause
         }
-        write_json_atomic(run_dir / RESULT_FILE, result)
-        return TestRecord(result, run_dir, reused=False)
+        record = TestResult.from_json(result, strict=True)  # every key a field
+        store.write_test(key, record)
+        return TestRecord(record.to_json(), run_dir, reused=False)
 
 
 def _first_cause(attempts: list[dict]) -> dict:

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from yadecal.sim.test_result import ResultFormatError, TestResult
+
 RESULT_FILE = "result.json"
 STORE_DIR = "runs"  # an output directory's run store: DIR/runs
 
@@ -137,6 +139,30 @@ class RunStore:
         except (FileNotFoundError, json.JSONDecodeError):
             return None
         return result if result.get("reusable", True) else None
+
+    def finished_test(self, key: str) -> TestResult | None:
+        """The stored result of a shear test, as `finished` decides, read as a TestResult;
+        None too for a file that is not a test's result (no status, an unknown status)."""
+        found = self.finished(StoreKind.TESTS, key)
+        try:
+            return None if found is None else TestResult.from_json(found)
+        except ResultFormatError:
+            return None
+
+    def test_results(self) -> list[tuple[Path, TestResult]]:
+        """`results` of the shear tests, each read as a TestResult (files that are not
+        left out)."""
+        found = []
+        for directory, data in self.results(StoreKind.TESTS):
+            try:
+                found.append((directory, TestResult.from_json(data)))
+            except ResultFormatError:
+                continue
+        return found
+
+    def write_test(self, key: str, result: TestResult) -> None:
+        """A shear test's result.json, written last and atomically (see the module)."""
+        write_json_atomic(self.directory(StoreKind.TESTS, key) / RESULT_FILE, result.to_json())
 
     def fresh_directory(self, kind: StoreKind, key: str) -> Path:
         """An empty directory for a run, clearing what an interrupted attempt left."""
