@@ -38,6 +38,7 @@ from yadecal.sim.executors import Executor
 from yadecal.sim.progress import Progress
 from yadecal.sim.runner import run_test
 from yadecal.sim.store import RunStore, json_safe, write_atomic, write_json_atomic
+from yadecal.sim.test_result import JOURNAL_FIELDS
 
 
 @dataclass(frozen=True)
@@ -64,10 +65,7 @@ class LineEvaluation:
         }
 
 
-TEST_FIELDS = (
-    "key", "status", "normal_stress_pa", "seed", "peak_shear_stress_pa",
-    "residual_shear_stress_pa", "bulk_density_kg_m3", "wall_time_s",
-)
+TEST_FIELDS = JOURNAL_FIELDS  # keys of result.json, checked against TestResult there
 
 
 def _test_fields(result: dict) -> dict:

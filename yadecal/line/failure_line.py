@@ -23,17 +23,10 @@ from yadecal.sim.outcomes import TestStatus
 from yadecal.sim.progress import Progress
 from yadecal.sim.runner import RecordCounts, ShearTest, TestRecord, run_test
 from yadecal.sim.store import RunStore, write_atomic, write_json_atomic
+from yadecal.sim.test_result import TABLE_COLUMNS
 
-TEST_COLUMNS = [
-    "normal_stress_pa", "seed", "status", "peak_shear_stress_pa", "residual_shear_stress_pa",
-    "peak_displacement_m", "final_displacement_m", "stop_reason",
-    "measured_normal_stress_pa", "servo_max_rel_error",
-    "inertial_number", "n_particles", "n_escaped", "bulk_density_kg_m3",
-    "bulk_density_at_peak_kg_m3", "wall_time_s", "failure_message",
-]
+TEST_COLUMNS = list(TABLE_COLUMNS)  # then micro-parameters, psd.* and run_dir
 DENSITIES = ("bulk_density_kg_m3", "bulk_density_at_peak_kg_m3")
-
-PSD_COLUMNS = ("d50_m", "d_max_m")  # of the realised packing (result.json psd)
 
 
 def design(config: Config, shared_sample: bool = True) -> list[ShearTest]:
@@ -57,13 +50,7 @@ class LineRun(RecordCounts):
     def table(self) -> pd.DataFrame:
         rows = []
         for record in self.records:
-            row = {column: record.result.get(column) for column in TEST_COLUMNS}
-            row |= {k: v for k, v in record.result.items()
-                    if k.startswith(("material.", "walls.", "particles."))}
-            psd = record.result.get("psd", {})
-            row |= {f"psd.{name}": psd.get(name) for name in PSD_COLUMNS}
-            row["run_dir"] = str(record.run_dir)
-            rows.append(row)
+            rows.append(record.test_result.table_row() | {"run_dir": str(record.run_dir)})
         return pd.DataFrame(rows)
 
     def logs(self) -> dict[str, pd.DataFrame]:
