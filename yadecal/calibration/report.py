@@ -44,8 +44,8 @@ def core_hours(store: RunStore, threads: int) -> float:
     """Core-hours of the YADE processes in the store: every attempt of every test (with the
     consolidation and pre-shear it ran), every sample preparation, times yade.threads."""
     seconds = 0.0
-    for _, result in store.results(StoreKind.TESTS):
-        attempts = result.get("attempts") or [result]
+    for _, result in store.test_results():
+        attempts = result.attempts or [{"wall_time_s": result.wall_time_s}]
         seconds += sum(float(a.get("wall_time_s") or 0.0) for a in attempts)
     seconds += sum(float(r.get("wall_time_s") or 0.0) for _, r in store.results(StoreKind.SAMPLES))
     return threads * seconds / 3600.0

@@ -18,7 +18,7 @@ from yadecal.line.failure_line import design
 from yadecal.sim.engine import YadeEngine
 from yadecal.sim.runner import ShearTest, sample_script, test_key
 from yadecal.sim.scripts import render_shear_script
-from yadecal.sim.store import RunStore, StoreKind, write_json_atomic
+from yadecal.sim.store import RunStore, write_json_atomic
 
 PLAN_FILE = "campaign.json"
 
@@ -66,7 +66,7 @@ class Census:
 
 def census(campaign: Campaign, planned: list[PlannedTest], store: RunStore) -> Census:
     keys = {item.key for item in planned}
-    finished = sum(store.finished(StoreKind.TESTS, key) is not None for key in keys)
+    finished = sum(store.finished_test(key) is not None for key in keys)
     return Census(len(campaign.points), len(keys), finished)
 
 

@@ -20,8 +20,8 @@ import click
 from yadecal.campaign.run import PLAN_FILE
 from yadecal.cli.common import InputError, check_path
 from yadecal.sim.dask_executor import JOBS_FILE
-from yadecal.sim.outcomes import TestStatus
 from yadecal.sim.store import RunStore, StoreKind, file_lock
+from yadecal.sim.test_result import TestResult
 
 QUEUE_TIMEOUT_S = 30.0
 
@@ -31,7 +31,7 @@ class TestState:
     key: str
     state: str  # ok | failed | running | interrupted | pending
     label: str
-    result: dict | None
+    result: TestResult | None
 
 
 def _planned(directory: Path) -> dict[str, str] | None:
@@ -70,9 +70,9 @@ def survey(directory: Path) -> tuple[list[TestState], bool]:
                                  for p in (store.root / "locks").glob(f"{tests}-*.lock")))
     states = []
     for key in keys:
-        result = store.finished(StoreKind.TESTS, key)
+        result = store.finished_test(key)
         if result is not None:
-            state = "ok" if result.get("status") == TestStatus.OK else "failed"
+            state = "ok" if result.ok else "failed"
         elif _held(store.root / "locks" / f"{tests}-{key}.lock"):
             state = "running"
         elif store.directory(StoreKind.TESTS, key).exists() or planned is None:
@@ -80,8 +80,8 @@ def survey(directory: Path) -> tuple[list[TestState], bool]:
         else:
             state = "pending"
         label = (planned or {}).get(key) or (
-            f"sigma {result['normal_stress_pa']:g} Pa, seed {result['seed']}"
-            if result and "normal_stress_pa" in result else "")
+            f"sigma {result.normal_stress_pa:g} Pa, seed {result.seed}"
+            if result and result.normal_stress_pa is not None else "")
         states.append(TestState(key, state, label, result))
     return states, planned is not None
 
@@ -170,5 +170,5 @@ def status(directory: Path):
         click.echo("failed tests:")
     for state in failed:
         result = state.result
-        click.echo(f"  {state.label or state.key}: {result.get('status')}: "
-                   f"{result.get('failure_message', '')} [runs/{StoreKind.TESTS}/{state.key}]")
+        click.echo(f"  {state.label or state.key}: {result.status}: "
+                   f"{result.failure_message or ''} [runs/{StoreKind.TESTS}/{state.key}]")
