@@ -254,7 +254,9 @@ def run_test(
             "yade_version": engine.version,
             "reusable": result["status"] not in checks.ENVIRONMENTAL,  # of the reported cause
         }
-        record = TestResult.from_json(result, strict=True)  # every key a field
+        # a key no field names is kept (in extra), not refused: the YADE run it came with is
+        # not lost; tests/test_failure_line_yade.py fails on it until it is a field
+        record = TestResult.from_json(result)
         store.write_test(key, record)
         return TestRecord(record.to_json(), run_dir, reused=False)
 

@@ -17,8 +17,10 @@ to every file this version writes.
 
 Unknown keys. A key this record does not name (a file written by a later version) is kept,
 in `extra`, and written back unchanged, so reading a store never loses what it holds. The
-runner builds what it writes with `strict=True`, which refuses an unknown key: a new key of
-result.json has to become a field here (and a line of docs/outputs.md) first.
+runner keeps one too rather than lose the YADE run it came with; a real run's keys are
+checked against docs/outputs.md (tests/test_failure_line_yade.py), so a new key of
+result.json becomes a field here, and a line there, before it lands. `strict=True` refuses
+unknown keys, for a caller that wants to.
 """
 
 from __future__ import annotations
