@@ -12,6 +12,7 @@ from types import SimpleNamespace
 
 import pytest
 
+from tests.output_keys import assert_documented
 from tests.test_calibrate import quickstart_data
 from yadecal.calibration import report as calibration_report
 from yadecal.calibration import run as calibration_run
@@ -182,3 +183,9 @@ def test_the_report_shows_a_psd_when_the_config_has_one():
                      "- PSD file: `sieve.csv`", "- sizes scaled by 2"]
     without = SimpleNamespace(radius=1e-3, radius_rel_fuzz=0.2)
     assert calibration_report.psd_lines(without) == ["- radius 1 mm, uniform ± 20% (no PSD given)"]
+
+
+def test_calibration_json_has_the_documented_keys(calibrated):
+    """docs/outputs.md names every key the report writes, and writes every key it names."""
+    _, _, out = calibrated
+    assert_documented(json.loads((out / "calibration.json").read_text()), "calibration.json")
