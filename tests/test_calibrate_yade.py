@@ -16,6 +16,7 @@ import tomllib
 import pytest
 
 from tests.conftest import ROOT
+from tests.output_keys import assert_documented
 from yadecal.calibration.run import YadeEvaluator
 from yadecal.config import parse_config
 from yadecal.sim.executors import LocalExecutor
@@ -53,6 +54,7 @@ def calibrate_to_truth(tmp_path, data: dict, truth_store, more_targets=None):
     )
     assert done.returncode == 0, done.stdout + done.stderr
     report = json.loads((out / "calibration.json").read_text())
+    assert_documented(report, "calibration.json")  # docs/outputs.md lists exactly its keys
     assert report["status"] == "CONVERGED"
     assert abs(report["phi_deg"] - truth.phi_deg) <= data["target"]["phi_tol_deg"]
     assert abs(report["c_pa"] - truth.c_pa) <= data["target"]["c_tol_pa"]

@@ -4,18 +4,17 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from tests.conftest import TINY, processes_under, yadecal
+from tests.output_keys import named_words
 
 pytestmark = pytest.mark.yade
 
@@ -98,16 +97,11 @@ def test_shared_preparation_matches_own_preparation(line, tmp_path):
     assert (difference < 0.02 * shared["peak_shear_stress_pa"]).all(), difference
 
 
-def documented_keys() -> set[str]:
-    text = (Path(__file__).resolve().parent.parent / "docs" / "outputs.md").read_text()
-    return set(re.findall(r"`([A-Za-z_0-9.]+)`", text))
-
-
 def test_every_output_key_of_a_real_line_is_in_docs_outputs_md(line):
     """docs/outputs.md cannot drift from what a run writes: every key of a real test's
     result.json and of the line's failure_line.json is named there."""
     out, _ = line
-    documented = documented_keys()
+    documented = named_words()
     result = json.loads(next(out.glob("runs/tests/*/result.json")).read_text())
     summary = json.loads((out / "failure_line.json").read_text())
     keys = set(result) | set(summary) | {key for value in summary.values()

@@ -15,6 +15,7 @@ import json
 
 import pytest
 
+from tests.output_keys import assert_documented
 from tests.test_calibrate_yade import calibrate_to_truth, cohesion_problem
 from tests.test_jenike_yade import SHEAR
 from yadecal.line.jenike import evaluate_records
@@ -48,5 +49,6 @@ def test_calibration_reaches_a_simulated_yield_locus(tmp_path):
     presheared = list((out / "runs" / "presheared").iterdir())
     assert len(presheared) <= len(seeds) + retried < report["n_simulations"] / 2
     locus = json.loads((out / "final" / "yield_locus.json").read_text())
+    assert_documented(locus, "yield_locus.json")
     assert all(locus[key] is not None for key in REPORTED)
     assert locus["phi_lin_deg"] == pytest.approx(report["final_failure_line"]["phi_deg"])

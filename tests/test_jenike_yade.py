@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from tests.conftest import tiny_data, yadecal, yadecal_ok
+from tests.output_keys import assert_documented, named_words
 from yadecal.line.yield_locus import REPORTED
 from yadecal.testing.config_files import write_toml
 
@@ -102,3 +103,15 @@ def test_own_samples_are_refused(locus):
     config, _, _ = locus
     done = yadecal("shear", str(config), "--out", str(config.parent / "own"), "--own-samples")
     assert done.returncode == 2 and "without --own-samples" in done.stderr
+
+
+def test_every_key_of_a_real_locus_is_in_docs_outputs_md(locus):
+    """yield_locus.json has exactly the keys docs/outputs.md lists; a Jenike test's
+    result.json names only keys (its pre-shear's too) that docs/outputs.md names."""
+    _, out, _ = locus
+    assert_documented(json.loads((out / "yield_locus.json").read_text()), "yield_locus.json")
+    result = json.loads(next((out / "runs" / "tests").glob("*/result.json")).read_text())
+    keys = set(result) | set(result["preshear"])
+    missing = sorted(key for key in keys - named_words()
+                     if not key.startswith(("material.", "walls.")))
+    assert not missing, f"keys of a real Jenike test that docs/outputs.md does not name: {missing}"
