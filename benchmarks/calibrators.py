@@ -107,8 +107,9 @@ class Counter:
         self.trace: list[dict] = []
         self.start = time.monotonic()
 
-    def __call__(self, points: list[dict[str, float]], replicates=None):
-        results = self.evaluator(points, replicates)
+    def __call__(self, points: list[dict[str, float]], replicates=None, stresses=None):
+        results = (self.evaluator(points, replicates, stresses) if stresses
+                   else self.evaluator(points, replicates))
         for point, result in zip(points, results, strict=True):
             self.tests += result.n_tests
             self.tests_run += result.line.n_run

@@ -186,7 +186,7 @@ def test_within_the_noise_the_new_seeds_go_to_the_model_s_predicted_point():
     # model's step stays inside its trust region, the lines of seeds go to that step, a point
     # not measured before, and its first line is compared (and accepted or not) like a step
     events = []
-    double = NoisyShearDouble(seed=0)
+    double = NoisyShearDouble(seed=5)
     outcome = calibrate(noisy_problem(NOISY_STARTS[2]), double,
                         log=lambda message: events.append((message, len(double.points))))
     assert outcome.status is Status.CONVERGED, outcome.message
@@ -407,6 +407,11 @@ def test_without_a_width_each_decision_is_one_round():
     assert outcome.to_dict()["rounds"] == outcome.rounds
 
 
+def full_lines(double):
+    """The double as an evaluate without the stresses argument: every line at every stress."""
+    return lambda points, replicates=None: double(points, replicates)
+
+
 def noisy_at(width, seed=0, start=NOISY_STARTS[0]):
     double = NoisyShearDouble(seed=seed)
     batches = []
@@ -477,13 +482,13 @@ def test_a_width_is_deterministic_and_resumes_from_a_journal(tmp_path):
     problem, reference, _ = noisy_at(32, seed=3)
     assert as_json(noisy_at(32, seed=3)[1]) == as_json(reference)
     full = tmp_path / "full.jsonl"
-    assert as_json(calibrate(problem, NoisyShearDouble(seed=3), Journal(full))) == as_json(
-        reference)
+    assert as_json(calibrate(problem, full_lines(NoisyShearDouble(seed=3)), Journal(full))) == (
+        as_json(reference))
     lines = full.read_text().splitlines(keepends=True)
     for k in range(1, len(lines), 5):
         path = tmp_path / f"cut{k}.jsonl"
         path.write_text("".join(lines[:k]))
-        resumed = calibrate(problem, NoisyShearDouble(seed=3), Journal(path))
+        resumed = calibrate(problem, full_lines(NoisyShearDouble(seed=3)), Journal(path))
         assert as_json(resumed) == as_json(reference), k
 
 

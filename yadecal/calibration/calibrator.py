@@ -7,7 +7,8 @@ parameters u near the best point (model); phi, c, the Jacobian and their
 uncertainties come from it.  Each iteration then decides, in this order:
 
 - converged when the model's (phi, c) at the best point are within tolerance, with standard
-  errors of at most half of it (else more seeds there);
+  errors of at most half of it (else more seeds there; for c's precision at the two extreme
+  normal stresses only, when the model says that costs fewer tests and evaluate takes them);
 - a parameter the model does not see yet is perturbed toward the target; one whose effect it
   cannot tell from the noise gets the line that shrinks that uncertainty most (a larger
   perturbation or another block of seeds); it is set aside only once its effect over its whole
@@ -262,7 +263,8 @@ class _Run:
 
     def _spend(self, batch: list[LineRequest]) -> Outcome | None:
         """Measure what the budget allows of a batch, then continue from its best point."""
-        affordable = self.evidence.affordable_lines()
+        tests = np.cumsum([self.evidence.line_tests(line) for line in batch])
+        affordable = int(np.searchsorted(tests, self.evidence.left, side="right"))
         if affordable == 0:
             return self._budget(batch[0].kind, len(batch))
         batch = batch[:affordable]
@@ -301,22 +303,26 @@ class _Run:
         of each value k in `wanted` must fall to wanted[k].  The lines go to the `predicted`
         point when there is one (a step whose first line is compared like one), since that is
         where the calibration will end; else to the best point."""
-        count, needed = self.planner.replicates(fit, wanted)
+        stresses = self.planner.replication_stresses(fit, wanted)
+        count, needed = self.planner.replicates(fit, wanted, stresses)
+        per_line = self.evidence.line_tests(LineRequest("replicate", {}, 1, stresses))
         if count == 0:
             return self._finish(
                 Status.NOISE_FLOOR,
                 detail=f"{detail}, and bringing them within the tolerance needs about "
-                f"{needed * self.problem.tests_per_line} more shear tests, more than the "
+                f"{needed * per_line} more shear tests, more than the "
                 f"{self.evidence.left} left of max_simulations",
             )
+        at = f" at {', '.join(f'{s:g}' for s in stresses)} Pa" if stresses else ""
         if predicted is not None:
-            self.log(f"{detail}: {count} line(s) of seeds at the model's predicted point "
+            self.log(f"{detail}: {count} line(s) of seeds{at} at the model's predicted point "
                      f"{show(self.names, predicted)}")
-            return self._spend(self.evidence.numbered([LineRequest("step", predicted)] * count))
-        self.log(f"{detail}: {count} more line(s) of new seeds at the best point")
+            return self._spend(self.evidence.numbered(
+                [LineRequest("step", predicted, 0, stresses)] * count))
+        self.log(f"{detail}: {count} more line(s) of new seeds{at} at the best point")
         start = max(self.evidence.next_replicate(self.best_point), 1)
         return self._spend([
-            LineRequest("replicate", self.best_point, start + k) for k in range(count)
+            LineRequest("replicate", self.best_point, start + k, stresses) for k in range(count)
         ])
 
     # -- the end -----------------------------------------------------------------------------

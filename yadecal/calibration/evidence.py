@@ -10,6 +10,7 @@ layers only.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -29,10 +30,26 @@ from yadecal.calibration.problem import COHESION_PARAMETERS, Problem, point_key
 from yadecal.line.fitting import FitError, fit_failure_line
 
 REPLICATE = "replicate"  # journal key of a line measured with another block of seeds
+STRESS = "normal_stress_{}"  # journal keys of a line measured at some of the normal stresses
 
 Evaluate = Callable[..., Sequence[Any]]
 """evaluate(points) measures the config's own line at each point; evaluate(points, replicates)
-measures replicate r >= 1 with the r-th next block of seeds (shear.seed + r * repeats, ...)."""
+measures replicate r >= 1 with the r-th next block of seeds (shear.seed + r * repeats, ...);
+evaluate(points, replicates, stresses) measures line i at the normal stresses stresses[i]
+only (all of them where it is empty); an evaluate without that third argument gets lines at
+every stress only."""
+
+
+def takes_stresses(evaluate: Evaluate) -> bool:
+    """Whether evaluate takes the third argument, the normal stresses of each line."""
+    try:
+        parameters = list(inspect.signature(evaluate).parameters.values())
+    except (TypeError, ValueError):
+        return False
+    positional = [p for p in parameters if p.kind in (
+        inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)]
+    return len(positional) >= 3 or any(
+        p.kind is inspect.Parameter.VAR_POSITIONAL for p in parameters)
 
 Model = LocalFit | StackedFit | LocusFit
 
@@ -102,14 +119,18 @@ def _result_record(result) -> dict:
 def measure_lines(
     evaluate: Evaluate, journal: Journal | None, points: list[dict[str, float]],
     replicates: list[int], log: Callable[[str], None] = quiet,
+    stresses: list[tuple[float, ...]] | None = None,
 ) -> list[Measurement]:
     """Evaluate a batch, replaying journaled lines and journaling new ones one by one.
 
     Replicate 0 of a point is keyed by the point alone, replicate r by the point and
-    REPLICATE: r, so the pilot of `--plan` and the calibration share their lines.
+    REPLICATE: r, so the pilot of `--plan` and the calibration share their lines; a line at
+    some of the normal stresses only adds them (STRESS keys).
     """
-    keys = [point | ({REPLICATE: float(r)} if r else {}) for point, r in zip(
-        points, replicates, strict=True)]
+    stresses = stresses or [()] * len(points)
+    keys = [point | ({REPLICATE: float(r)} if r else {})
+            | {STRESS.format(k): float(s) for k, s in enumerate(subset)}
+            for point, r, subset in zip(points, replicates, stresses, strict=True)]
     results = [journal.lookup(key) if journal else None for key in keys]
     results = [record and record["result"] for record in results]
     missing = [i for i, result in enumerate(results) if result is None]
@@ -119,7 +140,11 @@ def measure_lines(
     if missing:
         asked = [dict(points[i]) for i in missing]
         blocks = [replicates[i] for i in missing]
-        new = list(evaluate(asked, blocks) if any(blocks) else evaluate(asked))
+        subsets = [tuple(stresses[i]) for i in missing]
+        if any(subsets):
+            new = list(evaluate(asked, blocks, subsets))
+        else:
+            new = list(evaluate(asked, blocks) if any(blocks) else evaluate(asked))
         if len(new) != len(missing):
             raise ValueError(f"evaluate returned {len(new)} results for {len(missing)} points")
         for i, result in zip(missing, new, strict=True):
@@ -137,6 +162,7 @@ class LineRequest:
     kind: str
     point: dict[str, float]
     replicate: int = 0
+    stresses: tuple[float, ...] = ()  # the normal stresses to test; () for all of them
 
 
 class Evidence:
@@ -144,6 +170,7 @@ class Evidence:
 
     def __init__(self, problem: Problem, evaluate: Evaluate, journal: Journal | None, log):
         self.problem, self.evaluate, self.journal, self.log = problem, evaluate, journal, log
+        self.takes_stresses = takes_stresses(evaluate)  # lines at some normal stresses only
         self.parameters = problem.parameters
         self.names = tuple(p.name for p in self.parameters)
         # the model's data, per strength: every test's scaled point, normal stress and strength
@@ -169,6 +196,7 @@ class Evidence:
             measured += measure_lines(
                 self.evaluate, self.journal, [line.point for line in chunk],
                 [line.replicate for line in chunk], self.log,
+                [line.stresses for line in chunk],
             )
             self.rounds.append(sum(m.n_tests for m in measured[first:]))
         rows = []
@@ -181,6 +209,7 @@ class Evidence:
                 "parameters": dict(line.point),
                 "scaled": dict(zip(self.names, self.scaled(line.point).tolist(), strict=True)),
                 "replicate": line.replicate,
+                "stresses": list(line.stresses),
                 "phi_deg": m.phi_deg,
                 "c_pa": m.c_pa,
                 "phi_se_deg": m.phi_se_deg,
@@ -210,7 +239,7 @@ class Evidence:
             replicate = self.next_replicate(line.point) + planned.get(key, 0)
             planned[key] = planned.get(key, 0) + 1
             kind = line.kind if replicate == 0 else "replicate"
-            numbered.append(LineRequest(kind, line.point, replicate))
+            numbered.append(LineRequest(kind, line.point, replicate, line.stresses))
         return numbered
 
     def _add(self, line: LineRequest, m: Measurement) -> None:
@@ -238,6 +267,13 @@ class Evidence:
 
     def affordable_lines(self) -> int:
         return max(0, self.left // self.problem.tests_per_line)
+
+    def line_tests(self, line: LineRequest) -> int:
+        """Shear tests a line runs: tests_per_line, or its share at some of the stresses."""
+        per_line = self.problem.tests_per_line
+        if not line.stresses or not self.stresses:
+            return per_line
+        return per_line * len(line.stresses) // len(self.stresses)
 
     def lines_per_round(self) -> int:
         """Lines one round runs at once: 0 when the problem has no width (a decision's lines

@@ -179,13 +179,14 @@ class Planner:
         return point
 
     def lines_for_precision(self, fit: Model, wanted: dict[int, float], most: int,
-                            noise_scale: float = 1.0) -> int:
-        """The fewest lines of new seeds at the best point after which the model's standard
-        error of each value k in `wanted` is at most wanted[k] (with the model's noise times
-        `noise_scale`); most + 1 if more than `most`."""
+                            noise_scale: float = 1.0, stresses: tuple[float, ...] = ()) -> int:
+        """The fewest lines of new seeds at the best point (at the normal `stresses`, or all
+        of them) after which the model's standard error of each value k in `wanted` is at most
+        wanted[k] (with the model's noise times `noise_scale`); most + 1 if more than `most`."""
         if not math.isfinite(fit.noise_sd_pa):
             return 1  # no residual dof yet: one more line tells the noise
-        stresses = self.evidence.stresses
+        per_stress = self.evidence.problem.tests_per_line // len(self.evidence.stresses)
+        stresses = [s for s in (stresses or self.evidence.stresses) for _ in range(per_stress)]
 
         def enough(lines: int) -> bool:
             rows = [fit.center] * (lines * len(stresses))
@@ -202,21 +203,48 @@ class Planner:
             low, high = (low, middle) if enough(middle) else (middle, high)
         return high
 
-    def replicates(self, fit: Model, wanted: dict[int, float]) -> tuple[int, int]:
-        """Lines of new seeds to measure at the best point now (0 when the budget cannot buy
-        the precision `wanted`), and the lines that precision needs.  A model with too few
-        residual dof to judge its noise gets a batch anyway, and so does one whose repeats
-        say the budget can buy it: the residuals then hold misfit that tests here shrink."""
+    def replication_stresses(self, fit: Model, wanted: dict[int, float]) -> tuple[float, ...]:
+        """The normal stresses of the lines of new seeds: the two extreme ones when an
+        intercept (c, in Pa) wants precision and they buy the precision `wanted` with fewer
+        tests on the model, else () for all of them.  The ends carry the most about the
+        intercept (at one point its variance is 0.6 x that of a line at four evenly spaced
+        stresses, phi's 0.9 x, for noise growing with the stress); measured, lines at the ends
+        for phi alone cost some of its intervals' coverage for few tests."""
+        stresses = self.evidence.stresses
+        units = self.target.units
+        if (not self.evidence.takes_stresses or len(stresses) <= 2
+                or not math.isfinite(fit.noise_sd_pa)
+                or not any(units[k] == "Pa" for k in wanted)):
+            return ()
         per_line, left = self.evidence.problem.tests_per_line, self.evidence.left
-        lines = self.lines_for_precision(fit, wanted, left // per_line)
+        ends = (stresses[0], stresses[-1])
+        share = len(stresses) // len(ends)  # lines at the ends per line at every stress
+        full = self.lines_for_precision(fit, wanted, left // per_line)
+        fewer = self.lines_for_precision(fit, wanted, share * (left // per_line), stresses=ends)
+        return ends if fewer * len(ends) < full * len(stresses) else ()
+
+    def replicates(self, fit: Model, wanted: dict[int, float],
+                   stresses: tuple[float, ...] = ()) -> tuple[int, int]:
+        """Lines of new seeds (at the normal `stresses`, or all) to measure at the best point
+        now (0 when the budget cannot buy the precision `wanted`), and the lines that precision
+        needs.  A model with too few residual dof to judge its noise gets a batch anyway, and
+        so does one whose repeats say the budget can buy it: the residuals then hold misfit
+        that tests here shrink.  A batch holds at most MAX_REPLICATES_PER_BATCH lines' tests."""
+        evidence = self.evidence
+        per_line = (evidence.line_tests(LineRequest("replicate", {}, 1, stresses)) if stresses
+                    else evidence.problem.tests_per_line)
+        left = evidence.left
+        most = MAX_REPLICATES_PER_BATCH * evidence.problem.tests_per_line // per_line
+        lines = self.lines_for_precision(fit, wanted, left // per_line, stresses=stresses)
         if lines * per_line > left and fit.dof < VERDICT_DOF and left >= per_line:
-            lines = min(MAX_REPLICATES_PER_BATCH, left // per_line)  # too few tests to judge
+            lines = min(most, left // per_line)  # too few tests to judge
         elif lines * per_line > left:
-            hopeful = self.lines_for_precision(fit, wanted, left // per_line, fit.noise_ratio)
+            hopeful = self.lines_for_precision(fit, wanted, left // per_line, fit.noise_ratio,
+                                               stresses)
             if hopeful * per_line > left:
                 return 0, lines
             self.log(f"the repeats' spread is {fit.noise_ratio:.2g} of the model's residuals "
                      f"({fit.noise_sd_pa:.3g} Pa per test): more seeds here before judging "
                      "the noise floor")
             lines = hopeful
-        return min(lines, MAX_REPLICATES_PER_BATCH), lines
+        return min(lines, most), lines

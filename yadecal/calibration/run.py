@@ -147,9 +147,11 @@ def problem_of(config: Config) -> Problem:
 
 
 class YadeEvaluator:
-    """evaluate(points[, replicates]): every test of every point in one executor batch, then
-    one fit each.  Replicate r of a point is its line with the r-th next block of seeds
-    (shear.seed + r * repeats, ...): the calibrator asks for one when a line is too noisy."""
+    """evaluate(points[, replicates[, stresses]]): every test of every point in one executor
+    batch, then one fit each.  Replicate r of a point is its line with the r-th next block of
+    seeds (shear.seed + r * repeats, ...): the calibrator asks for one when a line is too
+    noisy; a line with stresses runs at those normal stresses only (the calibrator's lines
+    of new seeds at the extreme ones)."""
 
     def __init__(self, config: Config, store: RunStore, executor: Executor):
         self.config = config
@@ -160,16 +162,20 @@ class YadeEvaluator:
         self.failures: Counter[str] = Counter()
 
     def __call__(
-        self, points: list[dict[str, float]], replicates: list[int] | None = None
+        self, points: list[dict[str, float]], replicates: list[int] | None = None,
+        stresses: list[tuple[float, ...]] | None = None,
     ) -> list[LineEvaluation]:
         self.batches += 1
         replicates = replicates or [0] * len(points)
+        stresses = stresses or [()] * len(points)
         repeats = self.config.shear.repeats
-        tests = [
-            dataclasses.replace(test, seed=test.seed + replicate * repeats)
-            for point, replicate in zip(points, replicates, strict=True)
-            for test in design(self.config.with_material(**point))
+        per_line = [
+            [dataclasses.replace(test, seed=test.seed + replicate * repeats)
+             for test in design(self.config.with_material(**point))
+             if not subset or any(math.isclose(test.normal_stress, s) for s in subset)]
+            for point, replicate, subset in zip(points, replicates, stresses, strict=True)
         ]
+        tests = [test for line in per_line for test in line]
         progress = Progress(len(tests), f"batch {self.batches} ({len(points)} failure lines)")
         store = self.store  # the task closes over the store alone: a Dask worker gets it pickled
         try:
@@ -179,11 +185,12 @@ class YadeEvaluator:
         finally:
             progress.close()
         self.failures.update(r.result["status"] for r in records if not r.ok)
-        per_line = len(tests) // len(points)
-        evaluations = []
-        for index, (point, replicate) in enumerate(zip(points, replicates, strict=True)):
-            line = fit_records(records[index * per_line:(index + 1) * per_line])
-            self.lines[(point_key(point), replicate)] = line
+        evaluations, first = [], 0
+        for point, replicate, subset, line_tests in zip(
+                points, replicates, stresses, per_line, strict=True):
+            line = fit_records(records[first:first + len(line_tests)])
+            first += len(line_tests)
+            self.lines[(point_key(point), replicate, tuple(subset))] = line
             evaluations.append(self._measure(line))
         return evaluations
 
@@ -193,12 +200,13 @@ class YadeEvaluator:
         values = (fit.phi_deg, fit.c_pa, fit.phi_se_deg, fit.c_se_pa) if fit else (nan,) * 4
         return LineEvaluation(*values, n_tests=len(line.records), line=line)
 
-    def line_at(self, point: dict[str, float], replicate: int = 0) -> LineRun:
-        """A failure line at a point (replicate r: the r-th next block of seeds), from this
-        session or (after a resume) the store."""
-        key = (point_key(point), replicate)
+    def line_at(self, point: dict[str, float], replicate: int = 0,
+                stresses: tuple[float, ...] = ()) -> LineRun:
+        """A failure line at a point (replicate r: the r-th next block of seeds; at the normal
+        `stresses` only, or all), from this session or (after a resume) the store."""
+        key = (point_key(point), replicate, tuple(stresses))
         if key not in self.lines:
-            self([point], [replicate])
+            self([point], [replicate], [tuple(stresses)])
         return self.lines[key]
 
 
@@ -283,9 +291,13 @@ def write_report(config: Config, outcome: Outcome, evaluator: YadeEvaluator, out
     """calibration.json, iterations.csv, convergence.png, the material card, report.md and
     final/: every line measured at the calibrated point, pooled."""
     key = point_key(outcome.parameters)
-    replicates = sorted({it["replicate"] for it in outcome.iterations
-                         if point_key(it["parameters"]) == key}) or [0]
-    final = FinalLines.of([(r, evaluator.line_at(outcome.parameters, r)) for r in replicates])
+    replicates = sorted({(it["replicate"], tuple(it.get("stresses", ())))
+                         for it in outcome.iterations
+                         if point_key(it["parameters"]) == key}) or [(0, ())]
+    final = FinalLines.of([
+        (r, evaluator.line_at(outcome.parameters, r, stresses) if stresses
+         else evaluator.line_at(outcome.parameters, r))
+        for r, stresses in replicates])
     final_dir = out / "final"
     final_dir.mkdir(exist_ok=True)
     write_outputs(final.pooled, config.with_material(**outcome.parameters), final_dir)
@@ -306,7 +318,8 @@ def write_report(config: Config, outcome: Outcome, evaluator: YadeEvaluator, out
     report["particles.size_scale"] = config.particles.size_scale
     write_json_atomic(out / "calibration.json", json_safe(report))
     rows = [
-        {k: v for k, v in it.items() if k not in ("parameters", "scaled")}
+        {k: v for k, v in it.items() if k not in ("parameters", "scaled", "stresses")}
+        | {"stresses": " ".join(f"{s:g}" for s in it.get("stresses", ()))}
         | {f"param.{name}": value for name, value in it["parameters"].items()}
         for it in outcome.iterations
     ]

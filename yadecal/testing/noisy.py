@@ -52,7 +52,8 @@ def response(point: dict[str, float]) -> tuple[float, float]:
 
 
 class NoisyShearDouble:
-    """evaluate(points[, replicates]) with `repeats` tests per stress; counts what it runs."""
+    """evaluate(points[, replicates[, stresses]]) with `repeats` tests per stress (at the
+    line's `stresses`, or all of STRESSES); counts what it runs."""
 
     def __init__(self, seed: int = 0, repeats: int = 2, noise_rel: float = NOISE_REL,
                  peak=response):
@@ -60,11 +61,11 @@ class NoisyShearDouble:
         self.n_tests = 0
         self.points: list[dict] = []
 
-    def line(self, point: dict[str, float], replicate: int = 0) -> Line:
+    def line(self, point: dict[str, float], replicate: int = 0, stresses=()) -> Line:
         phi, c = self.peak(point)
         phi_r, c_r = residual_response(point)
         tests = []
-        for sigma in STRESSES:
+        for sigma in stresses or STRESSES:
             for repeat in range(self.repeats):
                 seed = 1 + replicate * self.repeats + repeat
                 rng = noise_rng(self.seed, seed, sigma, *sorted(point.values()))
@@ -78,9 +79,11 @@ class NoisyShearDouble:
                 })
         return Line.fitted(tests)
 
-    def __call__(self, points, replicates=None):
+    def __call__(self, points, replicates=None, stresses=None):
         replicates = replicates or [0] * len(points)
-        lines = [self.line(p, r) for p, r in zip(points, replicates, strict=True)]
+        stresses = stresses or [()] * len(points)
+        lines = [self.line(p, r, s) if s else self.line(p, r)
+                 for p, r, s in zip(points, replicates, stresses, strict=True)]
         self.points += [dict(p) for p in points]
         self.n_tests += sum(line.n_tests for line in lines)
         return lines
