@@ -147,7 +147,7 @@ class _Run:
         if len(taus) < 2 or len(set(sigmas)) < 2:
             raise CalibrationError(f"no failure line could be fitted at {self.best_point}")
         rows[0]["accepted"] = True
-        self._choose(rows[len(first):], extra)
+        _choose(self, rows[len(first):], extra)
         outcome = None
         while outcome is None:
             outcome = self._iterate()
@@ -169,7 +169,7 @@ class _Run:
         noisy = within_noise(self.target, stage.rows, off, estimate, se)
         if noisy and settled:
             wanted = {k: self.target.tolerance[k] / NOISE_SIGMAS for k in stage.rows if k in off}
-            return self._replicate(fit, wanted, noisy, self._predicted(fit, known, estimate))
+            return _replicate(self, fit, wanted, noisy, self._predicted(fit, known, estimate))
         if not (unmeasured or unresolved or known):
             return self._finish(
                 Status.BLOCKED,
@@ -228,7 +228,7 @@ class _Run:
             f"{tolerance[k] / se[k]:.2g} standard errors ({se[k]:.3g} {units[k]}) wide"
             for k in unsure
         )
-        return self._replicate(fit, {k: tolerance[k] / NOISE_SIGMAS for k in unsure}, detail)
+        return _replicate(self, fit, {k: tolerance[k] / NOISE_SIGMAS for k in unsure}, detail)
 
     def _step(self, fit, known, estimate, radius=None, useless=NEGLIGIBLE):
         return self.planner.step(fit, self.stage, known, estimate, self.best_point,
@@ -269,62 +269,8 @@ class _Run:
         if affordable == 0:
             return self._budget(batch[0].kind, len(batch))
         batch = batch[:affordable]
-        self._choose(self._measure(batch), batch)
+        _choose(self, self._measure(batch), batch)
         return None
-
-    def _choose(self, rows: list[dict], batch: list[LineRequest]) -> None:
-        """Continue from the best new point of a measured batch, if one beats the best point;
-        a step's trust radius grows when it is taken, else shrinks."""
-        better = {}
-        for row, line in zip(rows, batch, strict=True):
-            if line.replicate == 0:
-                new, old = self._compare(row["parameters"])
-                if new < old:
-                    better[row["index"]] = (row, new, old)
-        chosen = min(better.values(), key=lambda found: found[1:], default=None)
-        if chosen is not None:
-            row, new, old = chosen
-            self.best_point = dict(row["parameters"])
-            row["accepted"] = True
-            self.log(
-                f"continuing from the {row['kind']} point {show(self.names, self.best_point)}: "
-                f"error {old[1]:.3g} -> {new[1]:.3g} on the model"
-            )
-        for row in (row for row, line in zip(rows, batch, strict=True) if line.kind == "step"):
-            row["accepted"] = row["accepted"] is True
-            if row["accepted"]:
-                self.radius = min(2 * self.radius, TRUST_RADIUS)
-            else:
-                self.radius /= 2  # not to the step's length: a step of few parameters is short
-                self.log(f"step to {show(self.names, row['parameters'])} rejected")
-
-    def _replicate(self, fit: Model, wanted: dict[int, float], detail,
-                   predicted: dict | None = None) -> Outcome | None:
-        """Buy precision with new seeds, if the budget can buy enough of it: the standard error
-        of each value k in `wanted` must fall to wanted[k].  The lines go to the `predicted`
-        point when there is one (a step whose first line is compared like one), since that is
-        where the calibration will end; else to the best point."""
-        stresses = self.planner.replication_stresses(fit, wanted)
-        count, needed = self.planner.replicates(fit, wanted, stresses)
-        per_line = self.evidence.line_tests(LineRequest("replicate", {}, 1, stresses))
-        if count == 0:
-            return self._finish(
-                Status.NOISE_FLOOR,
-                detail=f"{detail}, and bringing them within the tolerance needs about "
-                f"{needed * per_line} more shear tests, more than the "
-                f"{self.evidence.left} left of max_simulations",
-            )
-        at = f" at {', '.join(f'{s:g}' for s in stresses)} Pa" if stresses else ""
-        if predicted is not None:
-            self.log(f"{detail}: {count} line(s) of seeds{at} at the model's predicted point "
-                     f"{show(self.names, predicted)}")
-            return self._spend(self.evidence.numbered(
-                [LineRequest("step", predicted, 0, stresses)] * count))
-        self.log(f"{detail}: {count} more line(s) of new seeds{at} at the best point")
-        start = max(self.evidence.next_replicate(self.best_point), 1)
-        return self._spend([
-            LineRequest("replicate", self.best_point, start + k, stresses) for k in range(count)
-        ])
 
     # -- the end -----------------------------------------------------------------------------
 
@@ -346,6 +292,62 @@ class _Run:
 
 def _names_of(names: tuple[str, ...], columns) -> str:
     return ", ".join(names[i] for i in columns)
+
+
+def _choose(run: _Run, rows: list[dict], batch: list[LineRequest]) -> None:
+    """Continue from the best new point of a measured batch, if one beats the best point;
+    a step's trust radius grows when it is taken, else shrinks."""
+    better = {}
+    for row, line in zip(rows, batch, strict=True):
+        if line.replicate == 0:
+            new, old = run._compare(row["parameters"])
+            if new < old:
+                better[row["index"]] = (row, new, old)
+    chosen = min(better.values(), key=lambda found: found[1:], default=None)
+    if chosen is not None:
+        row, new, old = chosen
+        run.best_point = dict(row["parameters"])
+        row["accepted"] = True
+        run.log(
+            f"continuing from the {row['kind']} point {show(run.names, run.best_point)}: "
+            f"error {old[1]:.3g} -> {new[1]:.3g} on the model"
+        )
+    for row in (row for row, line in zip(rows, batch, strict=True) if line.kind == "step"):
+        row["accepted"] = row["accepted"] is True
+        if row["accepted"]:
+            run.radius = min(2 * run.radius, TRUST_RADIUS)
+        else:
+            run.radius /= 2  # not to the step's length: a step of few parameters is short
+            run.log(f"step to {show(run.names, row['parameters'])} rejected")
+
+
+def _replicate(run: _Run, fit: Model, wanted: dict[int, float], detail,
+               predicted: dict | None = None) -> Outcome | None:
+    """Buy precision with new seeds, if the budget can buy enough of it: the standard error
+    of each value k in `wanted` must fall to wanted[k].  The lines go to the `predicted`
+    point when there is one (a step whose first line is compared like one), since that is
+    where the calibration will end; else to the best point."""
+    stresses = run.planner.replication_stresses(fit, wanted)
+    count, needed = run.planner.replicates(fit, wanted, stresses)
+    per_line = run.evidence.line_tests(LineRequest("replicate", {}, 1, stresses))
+    if count == 0:
+        return run._finish(
+            Status.NOISE_FLOOR,
+            detail=f"{detail}, and bringing them within the tolerance needs about "
+            f"{needed * per_line} more shear tests, more than the "
+            f"{run.evidence.left} left of max_simulations",
+        )
+    at = f" at {', '.join(f'{s:g}' for s in stresses)} Pa" if stresses else ""
+    if predicted is not None:
+        run.log(f"{detail}: {count} line(s) of seeds{at} at the model's predicted point "
+                 f"{show(run.names, predicted)}")
+        return run._spend(run.evidence.numbered(
+            [LineRequest("step", predicted, 0, stresses)] * count))
+    run.log(f"{detail}: {count} more line(s) of new seeds{at} at the best point")
+    start = max(run.evidence.next_replicate(run.best_point), 1)
+    return run._spend([
+        LineRequest("replicate", run.best_point, start + k, stresses) for k in range(count)
+    ])
 
 
 def calibrate(
