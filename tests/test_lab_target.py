@@ -208,6 +208,62 @@ def test_plan_writes_the_target_as_used_for_a_lab_file_and_a_typed_target(tmp_pa
     assert "lab_lines" not in written and "target:" not in again.output
 
 
+def density_rows(densities=(1601.0, 1597.5, 1604.2), others=1620.0) -> pd.DataFrame:
+    """The lab rows with a bulk density: `densities` at 10 kPa (one per sample), `others` at
+    the higher stresses (not matched), one cell left empty."""
+    rows = lab_rows(residual=False)
+    column = [others] * SIGMA.size
+    column[:3] = densities
+    rows["bulk_density_kg_m3"] = column
+    rows.loc[SIGMA.size - 1, "bulk_density_kg_m3"] = None
+    return rows
+
+
+def test_a_density_column_is_the_density_target_with_its_error_and_tolerance(tmp_path):
+    values = np.array([1601.0, 1597.5, 1604.2])
+    resolved = resolve_target(load_config(lab_config(tmp_path, density_rows(tuple(values)))))
+    target = resolved.config.target
+    se = values.std(ddof=1) / math.sqrt(values.size)
+    assert target.bulk_density_kg_m3 == pytest.approx(values.mean())
+    assert target.bulk_density_se_kg_m3 == pytest.approx(se)
+    assert target.bulk_density_normal_stress_pa == 10e3  # the lowest with a density
+    t = stats.t.ppf(0.975, values.size - 1)
+    assert target.bulk_density_tol_kg_m3 == pytest.approx(max(t * se, 0.005 * values.mean()))
+    assert "bulk_density_tol_kg_m3" in resolved.derived
+    messages = "\n".join(resolved.messages())
+    assert "bulk density of" in messages and "the mean of 3 tests" in messages
+    assert "8 bulk densities" in messages  # the 9 at higher stresses, one cell empty
+    given = resolve_target(load_config(lab_config(
+        tmp_path, density_rows(), {"bulk_density_tol_kg_m3": 20.0,
+                                   "bulk_density_normal_stress_pa": 20e3})))
+    assert given.config.target.bulk_density_kg_m3 == pytest.approx(1620.0)
+    assert given.config.target.bulk_density_tol_kg_m3 == 20.0
+    assert given.config.target.bulk_density_se_kg_m3 == 0.0  # 3 equal values
+
+
+@pytest.mark.parametrize("target, rows, key, message", [
+    ({"bulk_density_kg_m3": 1600.0, "bulk_density_tol_kg_m3": 10.0}, "density",
+     "target.bulk_density_kg_m3", "comes from the bulk_density_kg_m3 column"),
+    ({"bulk_density_tol_kg_m3": 10.0}, "plain", "target.bulk_density_tol_kg_m3",
+     "no value in a column bulk_density_kg_m3"),
+    ({"bulk_density_normal_stress_pa": 15e3}, "density",
+     "target.bulk_density_normal_stress_pa", "no bulk density at that normal stress"),
+    ({}, "one", "target.bulk_density_tol_kg_m3", "has one bulk density"),
+    ({}, "densest", "target.lab_tests", "above the densest packing"),
+    ({}, "negative", "target.lab_tests", "expected a density > 0 kg/m3"),
+])
+def test_a_bad_density_column_is_refused_naming_key_and_file(tmp_path, target, rows, key,
+                                                             message):
+    table = {"density": density_rows(), "plain": lab_rows(residual=False),
+             "one": density_rows((1601.0, None, None)),
+             "densest": density_rows((1601.0, 2000.0, 1600.0)),
+             "negative": density_rows((1601.0, -3.0, 1600.0))}[rows]
+    with pytest.raises(ConfigError) as refused:
+        resolve_target(load_config(lab_config(tmp_path, table, target)))
+    assert key in str(refused.value) and message in str(refused.value)
+    assert "lab.csv" in str(refused.value) or key != "target.lab_tests"
+
+
 # -- the Jenike sheet ----------------------------------------------------------------------------
 
 LEVELS = (2e3, 4e3, 6e3, 8e3)

@@ -358,8 +358,9 @@ class TargetSection:
     lab_tests: str | None = _key(
         _Text(expected="a path to a CSV file"), None,
         doc="a CSV of the lab's shear tests (relative to the config), fitted into the target "
-            "with its standard errors and covariance, and into the residual line from its "
-            "residual column; see [docs/lab-target.md](lab-target.md)")
+            "with its standard errors and covariance, into the residual line from its "
+            "residual column and into `bulk_density_kg_m3` from its density column; see "
+            "[docs/lab-target.md](lab-target.md)")
     lab_yield_locus: str | None = _key(
         _Text(expected="a path to a CSV file"), None,
         doc="or a lab's Jenike sheet (CSV, relative to the config), evaluated into the line "
@@ -779,8 +780,9 @@ def _check_density_target(config: Config) -> None:
     if given == [True, False]:
         raise _Invalid("target.bulk_density_tol_kg_m3", "missing: target.bulk_density_kg_m3 "
                        "is matched within this tolerance, so set both (or neither)")
-    if given[1] and not given[0] or (target.bulk_density_normal_stress_pa is not None
-                                     and not given[0]):
+    from_lab = target.lab_tests is not None  # its bulk_density_kg_m3 column: lab_target.py
+    if not from_lab and (given[1] and not given[0] or (
+            target.bulk_density_normal_stress_pa is not None and not given[0])):
         raise _Invalid("target.bulk_density_kg_m3", "missing: the other bulk_density_* keys "
                        "describe it, so set it too (or remove them)")
     if not given[0]:

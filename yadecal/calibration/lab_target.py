@@ -16,12 +16,13 @@ import io
 import math
 import re
 import stat
+import statistics
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from scipy import stats
 
-from yadecal.config import LOCUS_TARGET_KEYS, MAX_TESTS, Config, TargetSection
+from yadecal.config import DENSEST_PACKING, LOCUS_TARGET_KEYS, MAX_TESTS, Config, TargetSection
 from yadecal.line.fitting import CONFIDENCE, FitError, LineFit, fit_failure_line
 from yadecal.line.yield_locus import SeedLocus, YieldLocus, evaluate_yield_locus
 from yadecal.schema import Invalid, did_you_mean, reading, show
@@ -34,9 +35,11 @@ MIN_LAB_TESTS = 3  # a line with a residual degree of freedom: its standard erro
 PHI_TOL_FLOOR_DEG = 0.5
 STRESS_TOL_FLOOR = 0.02  # of the mean measured shear stress: c and sigma_c
 FFC_TOL_FLOOR = 0.05  # of ffc
+DENSITY_TOL_FLOOR = 0.005  # of the bulk density: what a lab's repeated filling reproduces
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 
-TEST_COLUMNS = ("normal_stress_pa", "peak_shear_stress_pa", "residual_shear_stress_pa", "sample")
+TEST_COLUMNS = ("normal_stress_pa", "peak_shear_stress_pa", "residual_shear_stress_pa", "sample",
+                "bulk_density_kg_m3")
 LOCUS_COLUMNS = ("sample", "kind", "normal_stress_pa", "shear_stress_pa")
 LOCUS_KINDS = ("preshear", "failure")
 LOCUS_UNITS = {"sigma_c": "Pa", "ffc": "", "phi_e": "deg"}
@@ -55,6 +58,7 @@ class ResolvedTarget:
     locus: YieldLocus | None = None
     derived: tuple[str, ...] = ()  # the tolerance keys derived from the lab's lines
     notes: tuple[str, ...] = ()
+    density_samples: int = 0  # the lab's densities the density target is the mean of
 
     def messages(self) -> list[str]:
         """What the user should see of the target before a calibration spends anything: the
@@ -70,9 +74,17 @@ class ResolvedTarget:
         for strength, fit in self.fits.items():
             lines.append(f"target: {strength} line of {self.lab_file} ({self.n_tests} rows"
                          f"{samples}): {describe_fit(fit)}")
+        if self.density_samples:
+            lines.append(f"target: bulk density of {self.lab_file} at "
+                         f"{target.bulk_density_normal_stress_pa:.6g} Pa: "
+                         f"{target.bulk_density_kg_m3:.1f} +/- "
+                         f"{target.bulk_density_se_kg_m3:.1f} kg/m3, the mean of "
+                         f"{self.density_samples} tests")
         tolerances = {"phi_tol_deg": "deg", "c_tol_pa": "Pa"}
         if target.has_residual():
             tolerances |= {"residual_phi_tol_deg": "deg", "residual_c_tol_pa": "Pa"}
+        if target.bulk_density_kg_m3 is not None:
+            tolerances["bulk_density_tol_kg_m3"] = "kg/m3"
         for name, keys in target.locus_keys().items():
             tolerances[keys[1]] = LOCUS_UNITS[name]
         shown = ", ".join(
@@ -166,8 +178,9 @@ class _Sheet:
         return Invalid(self.key, f"{self.path}{where}: {message}")
 
     def number(self, row: int, cells: dict[str, str], column: str,
-               positive: bool = True) -> float | None:
-        """The cell as a finite number (> 0), or None when it is empty."""
+               unit: str = "Pa") -> float | None:
+        """The cell as a finite number > 0 (a stress, or a density in kg/m3), or None when it
+        is empty."""
         text = cells.get(column, "")
         if not text:
             return None
@@ -176,8 +189,9 @@ class _Sheet:
         value = float(text)
         if not math.isfinite(value):
             raise self.refuse(f"expected a finite number, got {text[:40]!r}", row, column)
-        if positive and not value > 0:
-            raise self.refuse(f"expected a stress > 0 Pa, got {show(value)}", row, column)
+        if not value > 0:
+            what = "a stress" if unit == "Pa" else "a density"
+            raise self.refuse(f"expected {what} > 0 {unit}, got {show(value)}", row, column)
         return value
 
     def required(self, row: int, cells: dict[str, str], column: str) -> float:
@@ -257,9 +271,12 @@ def _check_header(path: Path, key: str, header: tuple[str, ...], allowed: tuple[
 def _from_lab_tests(config: Config) -> ResolvedTarget:
     target = config.target
     sheet = _read_sheet(config, "lab_tests", TEST_COLUMNS, TEST_COLUMNS[:2])
-    sigma, peak, residual, samples = [], [], [], set()
+    sigma, peak, residual, samples, densities = [], [], [], set(), []
     for row, cells in sheet.rows:
         normal = sheet.required(row, cells, "normal_stress_pa")
+        density = sheet.number(row, cells, "bulk_density_kg_m3", unit="kg/m3")
+        if density is not None:
+            densities.append((row, normal, density))
         tau = sheet.required(row, cells, "peak_shear_stress_pa")
         after = sheet.number(row, cells, "residual_shear_stress_pa")
         if after is not None and after > tau:
@@ -296,10 +313,78 @@ def _from_lab_tests(config: Config) -> ResolvedTarget:
         more, more_derived = _line_values("residual_", residual_fit, target, mean_tau)
         values |= more
         derived += more_derived
-    resolved = replace(target, lab_tests=None, **values)
+    density_values, density_derived, at_stress = _density_values(config, sheet, densities)
+    resolved = replace(target, lab_tests=None, **values, **density_values)
     return ResolvedTarget(
         replace(config, target=resolved), sheet.path, "lab_tests", len(sheet.rows),
-        len(samples), fits, None, derived, _notes(config, sheet, fits, sigma))
+        len(samples), fits, None, derived + density_derived,
+        _notes(config, sheet, fits, sigma) + _density_notes(sheet, densities, at_stress),
+        len(at_stress))
+
+
+def _density_values(config: Config, sheet: _Sheet, densities: list[tuple[int, float, float]]
+                    ) -> tuple[dict[str, float], tuple[str, ...], list[float]]:
+    """The density target from the sheet's bulk_density_kg_m3 column: the mean of the tests at
+    one normal stress (the configured one, or the lowest with a density), its standard error
+    from their spread, and a tolerance derived from it when none is given."""
+    target = config.target
+    if not densities:
+        if target.bulk_density_tol_kg_m3 is not None or (
+                target.bulk_density_normal_stress_pa is not None
+                and target.bulk_density_kg_m3 is None):
+            raise Invalid("target.bulk_density_tol_kg_m3", f"describes the bulk density, but "
+                          f"{sheet.path} has no value in a column bulk_density_kg_m3: add "
+                          "the column, type bulk_density_kg_m3 in, or remove the key")
+        return {}, (), []
+    if target.bulk_density_kg_m3 is not None:
+        raise Invalid("target.bulk_density_kg_m3", f"comes from the bulk_density_kg_m3 column "
+                      f"of {sheet.path}, the lab file: remove it (or the column)")
+    if config.shear.procedure == "jenike":
+        raise sheet.refuse("a bulk density is matched with the direct procedure, which "
+                           "consolidates at each test's stress: remove the column or set "
+                           'shear.procedure = "direct"', column="bulk_density_kg_m3")
+    stress = target.bulk_density_normal_stress_pa
+    stress = min(normal for _, normal, _ in densities) if stress is None else stress
+    at_stress = [(row, value) for row, normal, value in densities if normal == stress]
+    if not at_stress:
+        raise Invalid("target.bulk_density_normal_stress_pa", f"{show(stress)} Pa, but "
+                      f"{sheet.path} has no bulk density at that normal stress: set it to one "
+                      "its rows have")
+    low, high = min(config.shear.normal_stresses), max(config.shear.normal_stresses)
+    if not low <= stress <= high:
+        raise sheet.refuse(f"the bulk densities at {show(stress)} Pa are outside "
+                           f"shear.normal_stresses ({show(low)} to {show(high)} Pa), where "
+                           "the tests measure theirs: add that normal stress",
+                           column="bulk_density_kg_m3")
+    densest = DENSEST_PACKING * config.particles.density
+    for row, value in at_stress:
+        if value >= densest:
+            raise sheet.refuse(f"{show(value)} kg/m3 is above the densest packing of spheres "
+                               f"of particles.density ({densest:.4g} kg/m3): check both "
+                               "densities", row, "bulk_density_kg_m3")
+    values = [value for _, value in at_stress]
+    mean = sum(values) / len(values)
+    se = statistics.stdev(values) / math.sqrt(len(values)) if len(values) > 1 else 0.0
+    found = {"bulk_density_kg_m3": mean, "bulk_density_se_kg_m3": se,
+             "bulk_density_normal_stress_pa": stress}
+    if target.bulk_density_tol_kg_m3 is not None:
+        return found, (), values
+    if len(values) < 2:
+        raise Invalid("target.bulk_density_tol_kg_m3", f"missing: {sheet.path} has one bulk "
+                      f"density at {show(stress)} Pa, so it has no standard error to derive "
+                      "its tolerance from: give it, or add samples")
+    t = float(stats.t.ppf(0.5 + CONFIDENCE / 2, len(values) - 1))
+    found["bulk_density_tol_kg_m3"] = max(t * se, DENSITY_TOL_FLOOR * mean)
+    return found, ("bulk_density_tol_kg_m3",), values
+
+
+def _density_notes(sheet: _Sheet, densities: list[tuple[int, float, float]],
+                   used: list[float]) -> tuple[str, ...]:
+    left = len(densities) - len(used)
+    if not left:
+        return ()
+    return (f"{left} bulk densities of {sheet.path} at other normal stresses are not matched: "
+            "the target is the density at one stress (target.bulk_density_normal_stress_pa)",)
 
 
 def _fit(sheet: _Sheet, strength: str, sigma: list[float], tau: list[float]) -> LineFit:
