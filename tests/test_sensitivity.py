@@ -4,6 +4,7 @@ failure line with noise (real YADE: tests/test_sensitivity_yade.py)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -68,3 +69,46 @@ def test_the_recommendation_drops_a_parameter_without_effect_and_names_a_trade_o
     assert "leave fixed (moves nothing measurable): young" in text
     assert "trade-off: normal_cohesion and shear_cohesion move phi_deg and c_pa alike" in text
 
+
+
+def test_a_jenike_study_reports_the_locus_values_with_their_errors():
+    """On test_locus_target's TEST DOUBLE of the Jenike procedure (cohesion moves c, friction
+    moves phi and the pre-shear): sigma_c, ffc and phi_e are effects like phi and c, with the
+    Mohr circles' values at each bound and delta-method errors that match their spread."""
+    from tests.test_locus_target import NAMES, SIGMA_PRE, START, JenikeDouble, peak_line
+    from tests.test_locus_target import problem as locus_problem
+    from yadecal.line.yield_locus import mohr_evaluation
+
+    jenike, problem = JenikeDouble(), locus_problem(NAMES)
+    problem = replace(problem, parameters=(  # the double's phi stays below 90 deg
+        problem.parameters[0], Parameter("cohesion", START["cohesion"], 0.0, 1e5, "linear")))
+
+    def measured(point, replicate):
+        line = jenike.line(point, replicate)
+        return Measurement(math.nan, math.nan, math.nan, math.nan, line.n_tests,
+                           tuple(line.tests))
+
+    pilot = [measured(START, r) for r in (0, 1)]
+    bounds = [BoundLine(p, side, measured(START | {p.name: getattr(p, side)}, 5 + k))
+              for k, (p, side) in enumerate((p, side) for p in problem.parameters
+                                            for side in ("min", "max"))]
+    result = study(problem, pilot, bounds)
+    assert result.values[-3:] == ("sigma_c_pa", "ffc", "phi_e_deg")
+    assert result.units[-3:] == ("Pa", "", "deg")
+    cohesion = result.effects["cohesion"]
+    low, high = ({**START, "cohesion": bound} for bound in (0.0, 1e5))
+
+    def sigma_c(point):
+        phi, c = peak_line(point)
+        return mohr_evaluation(SIGMA_PRE, 1.0, phi, c).sigma_c_pa  # sigma_c: no pre-shear
+
+    expected = sigma_c(high) - sigma_c(low)
+    assert cohesion["sigma_c_pa"].significant
+    assert cohesion["sigma_c_pa"].estimate == pytest.approx(expected, rel=0.1)
+    assert cohesion["sigma_c_pa"].per_tolerance == pytest.approx(
+        cohesion["sigma_c_pa"].estimate / problem.target.locus[0].tolerance)
+    for value in ("sigma_c_pa", "ffc", "phi_e_deg"):
+        effect = result.effects["friction_deg"][value]
+        assert math.isfinite(effect.estimate) and 0 < effect.se < math.inf
+    assert result.stage_groups()["cohesion"] == "c"
+    assert "phi_e_deg" in "\n".join(result.describe())

@@ -55,7 +55,7 @@ def locus_values(names: tuple[str, ...], sigma_pre: float, tau_pre: float, phi_d
     return np.array([found[name] for name in names])
 
 
-def _locus_gradient(names, sigma_pre, tau_pre, phi_deg, c_pa) -> np.ndarray:
+def locus_gradient(names, sigma_pre, tau_pre, phi_deg, c_pa) -> np.ndarray:
     """d(locus values)/d(phi, c, tau_pre) by central differences."""
     at = np.array([phi_deg, c_pa, tau_pre])
     scale = abs(tau_pre) if math.isfinite(tau_pre) else 1.0
@@ -169,7 +169,7 @@ class LocusFit(DerivedMaps):
         """The line's macros, tau_pre and d(locus values)/d(phi, c, tau_pre) at u."""
         macros = self.line.macros(u)
         tau_pre = math.nan if self.preshear is None else self.preshear.predict(u)
-        gradient = _locus_gradient(self.names, self.sigma_pre, tau_pre, macros[0], macros[1])
+        gradient = locus_gradient(self.names, self.sigma_pre, tau_pre, macros[0], macros[1])
         return macros, tau_pre, gradient
 
     def macros(self, u) -> np.ndarray:

@@ -23,8 +23,9 @@ import numpy as np
 
 from yadecal.calibration.density_model import fit_density_model
 from yadecal.calibration.evidence import Measurement
+from yadecal.calibration.locus_model import locus_gradient, locus_values
 from yadecal.calibration.model import sandwich
-from yadecal.calibration.problem import DENSITY, Problem
+from yadecal.calibration.problem import DENSITY, LOCUS_MACROS, Problem
 from yadecal.calibration.reach import BoundLine
 from yadecal.line.fitting import FitError, LineFit, fit_failure_line
 
@@ -32,8 +33,12 @@ SIGNIFICANT = 2.0  # standard errors: an effect beyond this is measured
 TRADE_OFF_COSINE = 0.95  # effects this parallel (in standard errors) cannot be told apart
 VALUES = {"peak": ("phi_deg", "c_pa"), "residual": ("residual_phi_deg", "residual_c_pa")}
 DENSITY_VALUE = "bulk_density_kg_m3"
+# The Jenike locus values: their [target] key and unit, by their name in the Target.
+LOCUS_VALUES = {"sigma_c": ("sigma_c_pa", "Pa"), "ffc": ("ffc", ""), "phi_e": ("phi_e_deg", "deg")}
 VALUE_GROUPS = {"phi_deg": "phi", "residual_phi_deg": "phi", DENSITY_VALUE: "phi",
-                "c_pa": "c", "residual_c_pa": "c"}  # the stage that matches each value
+                "c_pa": "c", "residual_c_pa": "c"} | {
+    key: LOCUS_MACROS[name][1] for name, (key, _) in LOCUS_VALUES.items()
+}  # the stage that matches each value
 
 
 @dataclass(frozen=True)
@@ -139,8 +144,8 @@ class Sensitivity:
 
 
 TARGET_NAMES = {"phi_deg": "phi", "c_pa": "c", "residual_phi_deg": "residual phi",
-                "residual_c_pa": "residual c",
-                DENSITY_VALUE: DENSITY}  # value key -> its name in the Target
+                "residual_c_pa": "residual c", DENSITY_VALUE: DENSITY} | {
+    key: name for name, (key, _) in LOCUS_VALUES.items()}  # value key -> its name in the Target
 
 
 @dataclass(frozen=True)
@@ -161,6 +166,15 @@ class _Line:
             return self.fit.phi_deg, math.degrees(slope_se / (1.0 + self.fit.slope**2))
         n = len(self.sigma)
         return self.fit.c_pa, noise_sd * math.sqrt(1.0 / n + self.sigma.mean() ** 2 / sxx)
+
+    def covariance(self, noise_sd: float) -> np.ndarray:
+        """Cov(phi_deg, c_pa) of the line at the pooled noise (phi by the delta method)."""
+        mean = self.sigma.mean()
+        sxx = float(np.sum((self.sigma - mean) ** 2))
+        slope_c = noise_sd**2 / sxx * np.array([[1.0, -mean], [-mean, sxx / len(self.sigma)
+                                                                + mean**2]])
+        scale = np.diag([math.degrees(1.0 / (1.0 + self.fit.slope**2)), 1.0])
+        return scale @ slope_c @ scale
 
 
 def _line(measurements: list[Measurement], strength: str) -> _Line | None:
@@ -208,6 +222,13 @@ def study(problem: Problem, pilot: list[Measurement], bounds: list[BoundLine]) -
                 by_value[name] = Effect(b - a, math.hypot(a_se, b_se),
                                         (b - a) / tol if tol else None)
         effects[parameter.name] = by_value
+    locus = _locus_effects(problem, groups, fitted["peak"], noise.get("peak", math.nan),
+                           tolerance)
+    if locus is not None:
+        values += tuple(key for key, _ in LOCUS_VALUES.values())
+        units += tuple(unit for _, unit in LOCUS_VALUES.values())
+        for parameter in problem.parameters:
+            effects[parameter.name] |= locus[parameter.name]
     density = _density_effects(problem, groups, tolerance)
     if density is not None:
         values, units = (*values, DENSITY_VALUE), (*units, "kg/m3")
@@ -249,3 +270,46 @@ def _density_effects(problem: Problem, groups: dict[tuple, list[Measurement]],
         effects[parameter.name] = Effect(high - low, math.hypot(low_se, high_se),
                                          (high - low) / tol if tol else None)
     return effects, noise
+
+
+def _locus_effects(problem: Problem, groups: dict[tuple, list[Measurement]],
+                   peak: dict[tuple, _Line | None], noise_sd: float,
+                   tolerance: dict[str, float]) -> dict[str, dict[str, Effect]] | None:
+    """Each parameter's effect on the Jenike locus values (sigma_c, ffc, phi_e) of the tests
+    that ran the Jenike procedure, through the Mohr circles of each line's peak fit and mean
+    pre-shear stress; standard errors by the delta method, from the line's phi and c at the
+    pooled noise and the pre-shears' spread pooled over every line (a pre-shear shared by
+    several tests counts once). None without pre-shears."""
+    sigma_pre = problem.preshear_normal_stress_pa
+    taus = {key: list({k: tau for m in group for k, tau in m.preshears().items()}.values())
+            for key, group in groups.items()}
+    if sigma_pre is None or not taus[("start",)] or peak.get(("start",)) is None:
+        return None
+    dof = sum(len(found) - 1 for found in taus.values() if found)
+    squares = sum(float(np.sum((np.array(found) - np.mean(found)) ** 2))
+                  for found in taus.values() if found)
+    preshear_sd = math.sqrt(squares / dof) if dof > 0 else math.nan
+    names = tuple(LOCUS_VALUES)
+
+    def at(key: tuple) -> tuple[np.ndarray, np.ndarray]:
+        line = peak.get(key) or peak[("start",)]
+        found = taus.get(key) or taus[("start",)]
+        tau_pre, phi, c = float(np.mean(found)), line.fit.phi_deg, line.fit.c_pa
+        covariance = np.zeros((3, 3))
+        covariance[:2, :2] = line.covariance(noise_sd)
+        covariance[2, 2] = preshear_sd**2 / len(found)
+        gradient = locus_gradient(names, sigma_pre, tau_pre, phi, c)
+        return (locus_values(names, sigma_pre, tau_pre, phi, c),
+                np.sqrt(np.diag(gradient @ covariance @ gradient.T)))
+
+    effects = {}
+    for parameter in problem.parameters:
+        (low, low_se), (high, high_se) = (at((parameter.name, side)) for side in ("min", "max"))
+        by_value = {}
+        for k, name in enumerate(names):
+            tol = tolerance.get(name)
+            change = float(high[k] - low[k])
+            by_value[LOCUS_VALUES[name][0]] = Effect(change, math.hypot(low_se[k], high_se[k]),
+                                                     change / tol if tol else None)
+        effects[parameter.name] = by_value
+    return effects
