@@ -205,11 +205,15 @@ class _Run:
         if step is None:
             return []
         wanted = {k: self.target.tolerance[k] / NOISE_SIGMAS for k in self.stage.rows}
-        # what a decision there would send next: at most one batch of seeds
-        seeds = min(self.planner.lines_for_precision(fit, wanted, room),
-                    MAX_REPLICATES_PER_BATCH) - 1
+        # what a decision there would send next: at most one batch of seeds, at the normal
+        # stresses a replication would use
+        stresses = self.planner.replication_stresses(fit, wanted)
+        batch_lines = MAX_REPLICATES_PER_BATCH * self.evidence.problem.tests_per_line // (
+            self.evidence.line_tests(LineRequest("replicate", {}, 1, stresses)))
+        seeds = min(self.planner.lines_for_precision(fit, wanted, room, stresses=stresses),
+                    batch_lines) - 1
         ends = self._predicted(fit, known, estimate) == step
-        lines = widen.around_step(self.planner, fit, self.stage, step, seeds, ends)
+        lines = widen.around_step(self.planner, fit, self.stage, step, seeds, ends, stresses)
         return lines[int(stepped):][:room]
 
     def _finish_or_sharpen(self, fit: Model, estimate, se) -> Outcome | None:

@@ -51,14 +51,15 @@ def least_known(fit: Model, stage: Stage, tolerance: np.ndarray) -> int | None:
 
 
 def around_step(planner: Planner, fit: Model, stage: Stage, step: dict[str, float],
-                seeds: int, ends: bool) -> list[LineRequest]:
-    """The step, then `seeds` more lines of seeds at it; before the seeds, unless the model
-    puts the end of the calibration at the step (`ends`), a line either side of it along the
-    least-known parameter: the next step leaves from near there, on the Jacobian there."""
+                seeds: int, ends: bool, stresses: tuple[float, ...] = ()) -> list[LineRequest]:
+    """The step, then `seeds` more lines of seeds at it (at the normal `stresses`, or all);
+    before the seeds, unless the model puts the end of the calibration at the step (`ends`),
+    a line either side of it along the least-known parameter: the next step leaves from near
+    there, on the Jacobian there."""
     lines = [LineRequest("step", step)]
     i = None if ends else least_known(fit, stage, planner.target.tolerance)
     if i is not None:
         lines += _unique([
             LineRequest("neighbour", planner.offset_point(step, i, PERTURBATION, sign))
             for sign in (1, -1)], lines)
-    return lines + [LineRequest("step", step)] * seeds
+    return lines + [LineRequest("step", step, 0, stresses)] * seeds
