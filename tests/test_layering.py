@@ -72,3 +72,14 @@ IMPORTS_TESTS = re.compile(r"^\s*(from\s+tests(\.|\s)|import\s+tests\b)", re.MUL
 def test_no_benchmark_imports_tests(path):
     found = [m.group(0).strip() for m in IMPORTS_TESTS.finditer(path.read_text())]
     assert not found, f"benchmarks/{path.name}: {found}; its doubles are in yadecal.testing"
+
+
+def test_docs_architecture_names_every_module():
+    """docs/architecture.md's chart keeps up with the tree: a module added without its name
+    there fails."""
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    chart = text[text.index("```mermaid"):text.index("```", text.index("```mermaid") + 3)]
+    named = set(re.findall(r"[a-z_]+", chart + text[text.index("`testing/` ("):][:80]))
+    missing = [str(path.relative_to(PACKAGE)) for path in MODULES
+               if path.stem not in {"__init__", "__main__"} and path.stem not in named]
+    assert not missing, f"docs/architecture.md does not name {missing}"
