@@ -16,6 +16,8 @@ import json
 import math
 from pathlib import Path
 
+from yadecal.line.estimate import phi_error_deg
+
 PHI_TOL_DEG = 1.0
 C_TOL_SHARE, C_TOL_FLOOR_PA = 0.15, 500.0
 DENSITY_TOL_SHARE = 0.01
@@ -23,7 +25,7 @@ DENSITY_TOL_SHARE = 0.01
 
 def _line_keys(fit: dict, prefix: str) -> dict[str, float]:
     """phi, c, their errors, covariance and tolerances of one fitted line, as [target] keys."""
-    phi_cov = fit["slope_c_cov"] * math.degrees(1.0) / (1.0 + fit["slope"] ** 2)
+    phi_cov = phi_error_deg(fit["slope"], fit["slope_c_cov"])
     return {
         f"{prefix}phi_deg": fit["phi_deg"], f"{prefix}c_pa": max(fit["c_pa"], 0.0),
         f"{prefix}phi_tol_deg": PHI_TOL_DEG,

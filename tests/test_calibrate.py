@@ -30,6 +30,7 @@ from yadecal.calibration.journal import Journal
 from yadecal.calibration.plots import plot_convergence
 from yadecal.calibration.run import journal_fingerprint
 from yadecal.config import ConfigError, parse_config
+from yadecal.line.estimate import LineEstimate
 from yadecal.testing.analytic import (
     STRESSES,
     AnalyticShearDouble,
@@ -361,7 +362,7 @@ def test_unfittable_start_point_raises():
             tests = [{"normal_stress_pa": sigma, "seed": 1, "status": "crashed",
                       "peak_shear_stress_pa": None, "residual_shear_stress_pa": None}
                      for sigma in self.stresses]
-            return LineDouble(math.nan, math.nan, math.nan, math.nan, len(tests), tests)
+            return LineDouble(LineEstimate(*(math.nan,) * 4), len(tests), tests)
 
     with pytest.raises(CalibrationError):
         calibrate(make_problem(STARTS[0]), Failing())

@@ -144,8 +144,7 @@ def _sensitivity(densities: bool):
         line = double.line(point, replicate)
         tests = tuple(t if densities else {k: v for k, v in t.items() if "density" not in k}
                       for t in line.tests)
-        return Measurement(line.phi_deg, line.c_pa, line.phi_se_deg, line.c_se_pa,
-                           line.n_tests, tests)
+        return Measurement(line.estimate, line.n_tests, tests)
 
     start = {p.name: p.start for p in problem.parameters}
     pilot = [measured(start, r) for r in (0, 1)]
@@ -222,8 +221,7 @@ def test_the_plan_tells_a_density_the_bounds_cannot_pack_before_the_calibration(
 
     def measured(point: dict, replicate: int) -> Measurement:
         line = double.line(point, replicate)
-        return Measurement(line.phi_deg, line.c_pa, line.phi_se_deg, line.c_se_pa,
-                           line.n_tests, tuple(line.tests))
+        return Measurement(line.estimate, line.n_tests, tuple(line.tests))
 
     start = {p.name: p.start for p in problem.parameters}
     reach = estimate_reach(problem, [measured(start, r) for r in (0, 1)],

@@ -27,7 +27,6 @@ from yadecal.calibration.lab_target import (
     PHI_TOL_FLOOR_DEG,
     STRESS_TOL_FLOOR,
     half_width,
-    phi_c_covariance,
     resolve_target,
 )
 from yadecal.calibration.model import fit_local_model
@@ -84,7 +83,7 @@ def test_a_lab_line_is_the_target_a_simulated_line_of_the_same_tests_would_give(
         assert getattr(target, f"{prefix}c_se_pa") == pytest.approx(fit.c_se_pa, rel=1e-12)
         assert resolved.fits[strength].phi_ci_deg == pytest.approx(fit.phi_ci_deg, rel=1e-12)
         cov = getattr(target, f"{prefix}phi_c_cov_deg_pa")
-        assert cov == pytest.approx(phi_c_covariance(fit), rel=1e-12)
+        assert cov == pytest.approx(fit.estimate.phi_c_cov_deg_pa, rel=1e-12)
         assert cov < 0  # stresses all positive: a steeper line crosses the axis lower
     assert target.lab_tests is None and target.has_residual()
     assert resolved.n_tests == SIGMA.size and resolved.n_samples == 3
@@ -99,7 +98,7 @@ def test_phi_c_covariance_is_the_delta_method_of_the_slope_s(tmp_path):
         fit = simulated_line(tau)
         phis.append(fit.phi_deg)
         cs.append(fit.c_pa)
-        estimates.append(phi_c_covariance(fit))
+        estimates.append(fit.estimate.phi_c_cov_deg_pa)
     empirical = np.cov(phis, cs)[0, 1]
     assert np.mean(estimates) == pytest.approx(empirical, rel=0.1)
     assert empirical < 0
@@ -144,7 +143,7 @@ def test_the_lab_s_covariance_reaches_the_parameter_intervals(tmp_path):
     target = problem_of(resolved.config).target
     fit = simulated_line(PEAK)
     assert target.covariance[0, 1] == target.covariance[1, 0] == pytest.approx(
-        phi_c_covariance(fit))
+        fit.estimate.phi_c_cov_deg_pa)
     assert np.diag(target.covariance) == pytest.approx(target.uncertainty**2)
     # A two-parameter local model on a quiet double: the target's error dominates.
     parameters = (Parameter("friction_deg", 25, 10, 40), Parameter("cohesion", 1e4, 0, 1e5))

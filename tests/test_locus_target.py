@@ -229,8 +229,8 @@ def test_a_locus_target_without_preshears_is_an_error_that_names_the_fix():
 def test_the_plan_counts_the_locus_values():
     """A tight ffc target costs the plan more tests than phi and c alone."""
     pilot = JenikeDouble()([START, START], [0, 1])
-    measured = [Measurement(line.phi_deg, line.c_pa, line.phi_se_deg, line.c_se_pa,
-                            line.n_tests, tuple(line.tests)) for line in pilot]
+    measured = [Measurement(line.estimate, line.n_tests, tuple(line.tests))
+                for line in pilot]
     with_locus = make_plan(problem(NAMES), measured, jobs=2)
     line_only = make_plan(problem(()), measured, jobs=2)
     assert with_locus.tests_for_tolerance > line_only.tests_for_tolerance >= 1

@@ -8,6 +8,7 @@ import pytest
 from yadecal.calibration.evidence import Measurement
 from yadecal.calibration.problem import Parameter, Problem, Target
 from yadecal.calibration.reach import BoundLine, bound_points, estimate_reach
+from yadecal.line.estimate import LineEstimate
 
 STRESSES = (10e3, 20e3, 30e3)
 
@@ -20,7 +21,7 @@ def line(phi_deg: float, c_pa: float, wobble: float = 50.0) -> Measurement:
     tests = tuple({"status": "ok", "normal_stress_pa": s,
                    "peak_shear_stress_pa": slope * s + c_pa + wobble * (-1) ** i}
                   for i, s in enumerate(STRESSES * 2))
-    return Measurement(phi_deg, c_pa, 0.0, 0.0, len(tests), tests)
+    return Measurement(LineEstimate(phi_deg, c_pa, 0.0, 0.0), len(tests), tests)
 
 
 def problem(phi_deg: float, c_pa: float, *parameters: Parameter) -> Problem:

@@ -12,6 +12,7 @@ from yadecal.calibration.evidence import Measurement
 from yadecal.calibration.problem import Parameter, Problem, Target
 from yadecal.calibration.reach import BoundLine
 from yadecal.calibration.sensitivity import study
+from yadecal.line.estimate import LineEstimate
 
 STRESSES = (10e3, 20e3, 30e3, 40e3)
 PARAMETERS = (
@@ -32,7 +33,7 @@ def double_line(point: dict, seed: int, noise_pa: float = 150.0) -> Measurement:
     tests = tuple({"normal_stress_pa": s, "status": "ok",
                    "peak_shear_stress_pa": slope * s + c + rng.normal(0.0, noise_pa)}
                   for s in STRESSES for _ in range(2))
-    return Measurement(math.nan, math.nan, math.nan, math.nan, len(tests), tests)
+    return Measurement(LineEstimate(*(math.nan,) * 4), len(tests), tests)
 
 
 def run_study(noise_pa: float = 150.0):

@@ -359,7 +359,7 @@ def calibrate(
     """Find micro-parameters whose failure line matches problem.target.
 
     evaluate(points[, replicates]) evaluates a batch of points in parallel and returns
-    results with phi_deg, c_pa, phi_se_deg, c_se_pa, n_tests and to_dict()["tests"].
+    results with an estimate (a LineEstimate), n_tests and to_dict()["tests"].
     With a journal, journaled lines are replayed instead of evaluated and new ones are
     journaled at once; the method is deterministic, so a restarted run follows the same path.
     """

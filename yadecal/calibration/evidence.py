@@ -28,6 +28,7 @@ from yadecal.calibration.locus_model import (
 )
 from yadecal.calibration.model import LOCALITY, LocalFit, StackedFit, fit_local_model
 from yadecal.calibration.problem import COHESION_PARAMETERS, STRENGTHS, Problem, point_key
+from yadecal.line.estimate import FLAT_KEYS, HasEstimate, LineEstimate
 from yadecal.line.fitting import FitError, fit_failure_line
 from yadecal.sim.outcomes import TestStatus
 
@@ -65,19 +66,22 @@ def quiet(_message: str) -> None:
 
 
 @dataclass(frozen=True)
-class Measurement:
+class Measurement(HasEstimate):
     """What the calibrator uses of a failure-line evaluation, and what the journal replays.
 
     `tests` holds one dict per shear test (normal_stress_pa, seed, status and the peak and
     residual shear stresses): the model is fitted to them, not to the line.
     """
 
-    phi_deg: float
-    c_pa: float
-    phi_se_deg: float
-    c_se_pa: float
+    estimate: LineEstimate
     n_tests: int
     tests: tuple[dict, ...] = ()
+
+    @classmethod
+    def of_record(cls, record: dict) -> Measurement:
+        """A journal record's line (_result_record wrote it)."""
+        return cls(LineEstimate(*(record[key] for key in FLAT_KEYS)), record["n_tests"],
+                   record.get("tests", ()))
 
     @property
     def values(self) -> np.ndarray:
@@ -122,8 +126,7 @@ def _result_record(result) -> dict:
             "with normal_stress_pa, seed, status, peak_shear_stress_pa, residual_shear_stress_pa"
         )
     record["tests"] = [dict(test) for test in record["tests"]]
-    for key in ("phi_deg", "c_pa", "phi_se_deg", "c_se_pa"):
-        record[key] = float(getattr(result, key))
+    record |= {key: float(value) for key, value in result.estimate.flat().items()}
     record["n_tests"] = int(result.n_tests)
     return record
 
@@ -163,8 +166,7 @@ def measure_lines(
             results[i] = _result_record(result)
             if journal and results[i].get("replayable", True):
                 journal.append(keys[i], results[i])
-    fields = Measurement.__dataclass_fields__
-    return [Measurement(**{key: result.get(key, ()) for key in fields}) for result in results]
+    return [Measurement.of_record(result) for result in results]
 
 
 @dataclass(frozen=True)
@@ -226,10 +228,7 @@ class Evidence:
                 "scaled": dict(zip(self.names, self.scaled(line.point).tolist(), strict=True)),
                 "replicate": line.replicate,
                 "stresses": list(line.stresses),
-                "phi_deg": m.phi_deg,
-                "c_pa": m.c_pa,
-                "phi_se_deg": m.phi_se_deg,
-                "c_se_pa": m.c_se_pa,
+                **m.estimate.flat(),
                 "error": error_of(self.line_values(m)),
                 "accepted": None,
                 "n_simulations": self.spent,

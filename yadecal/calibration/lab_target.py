@@ -404,13 +404,7 @@ def _fit(sheet: _Sheet, strength: str, sigma: list[float], tau: list[float]) -> 
 def _line_values(prefix: str, fit: LineFit, target: TargetSection,
                  mean_tau: float) -> tuple[dict[str, float], tuple[str, ...]]:
     """A line's target keys from its fit; the tolerances left out derived from it."""
-    values = {
-        f"{prefix}phi_deg": fit.phi_deg,
-        f"{prefix}c_pa": fit.c_pa,
-        f"{prefix}phi_se_deg": fit.phi_se_deg,
-        f"{prefix}c_se_pa": fit.c_se_pa,
-        f"{prefix}phi_c_cov_deg_pa": phi_c_covariance(fit),
-    }
+    values = {prefix + key: value for key, value in asdict(fit.estimate).items()}
     derived = []
     rules = {
         f"{prefix}phi_tol_deg": max(half_width(fit.phi_ci_deg), PHI_TOL_FLOOR_DEG),
@@ -421,11 +415,6 @@ def _line_values(prefix: str, fit: LineFit, target: TargetSection,
             values[key] = rule
             derived.append(key)
     return values, tuple(derived)
-
-
-def phi_c_covariance(fit: LineFit) -> float:
-    """Cov(phi_deg, c_pa) of a line by the delta method: d phi / d slope = 1 / (1 + slope^2)."""
-    return math.degrees(fit.slope_c_cov / (1.0 + fit.slope**2))
 
 
 def half_width(interval: tuple[float, float]) -> float:

@@ -32,6 +32,7 @@ from yadecal.calibration.reach import BoundLine, Reach, bound_points, estimate_r
 from yadecal.calibration.report import FinalLines, core_hours, plot_final_lines, write_summary
 from yadecal.calibration.sensitivity import Sensitivity, study
 from yadecal.config import Config, key_defaults
+from yadecal.line.estimate import HasEstimate, LineEstimate
 from yadecal.line.failure_line import LineRun, design, fit_records, write_outputs
 from yadecal.sim.engine import find_engine
 from yadecal.sim.executors import Executor
@@ -42,13 +43,10 @@ from yadecal.sim.test_result import JOURNAL_FIELDS
 
 
 @dataclass(frozen=True)
-class LineEvaluation:
+class LineEvaluation(HasEstimate):
     """A failure line as the calibrator sees it, plus the tests behind it for the journal."""
 
-    phi_deg: float
-    c_pa: float
-    phi_se_deg: float
-    c_se_pa: float
+    estimate: LineEstimate
     n_tests: int
     line: LineRun
 
@@ -200,9 +198,8 @@ class YadeEvaluator:
 
     def _measure(self, line: LineRun) -> LineEvaluation:
         fit = line.fits.get(self.config.target.strength)
-        nan = math.nan
-        values = (fit.phi_deg, fit.c_pa, fit.phi_se_deg, fit.c_se_pa) if fit else (nan,) * 4
-        return LineEvaluation(*values, n_tests=len(line.records), line=line)
+        estimate = fit.estimate if fit else LineEstimate(*(math.nan,) * 4)
+        return LineEvaluation(estimate, n_tests=len(line.records), line=line)
 
     def line_at(self, point: dict[str, float], replicate: int = 0,
                 stresses: tuple[float, ...] = ()) -> LineRun:

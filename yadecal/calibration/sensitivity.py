@@ -26,6 +26,7 @@ from yadecal.calibration.evidence import Measurement
 from yadecal.calibration.model import sandwich
 from yadecal.calibration.problem import DENSITY, Problem
 from yadecal.calibration.reach import BoundLine
+from yadecal.line.estimate import phi_error_deg
 from yadecal.line.fitting import FitError, LineFit, fit_failure_line
 
 SIGNIFICANT = 2.0  # standard errors: an effect beyond this is measured
@@ -158,7 +159,7 @@ class _Line:
         sxx = float(np.sum((self.sigma - self.sigma.mean()) ** 2))
         slope_se = noise_sd / math.sqrt(sxx)
         if index == 0:
-            return self.fit.phi_deg, math.degrees(slope_se / (1.0 + self.fit.slope**2))
+            return self.fit.phi_deg, phi_error_deg(self.fit.slope, slope_se)
         n = len(self.sigma)
         return self.fit.c_pa, noise_sd * math.sqrt(1.0 / n + self.sigma.mean() ** 2 / sxx)
 

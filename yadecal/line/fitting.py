@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from yadecal.line.estimate import HasEstimate, LineEstimate, inline_estimate
 from yadecal.sim.outcomes import TestStatus
 from yadecal.sim.store import json_safe
 
@@ -21,13 +22,10 @@ class FitError(ValueError):
 
 
 @dataclass(frozen=True)
-class LineFit:
+class LineFit(HasEstimate):
     """A fitted failure line with its uncertainty, in the units the calibration reports."""
 
-    phi_deg: float
-    c_pa: float
-    phi_se_deg: float
-    c_se_pa: float
+    estimate: LineEstimate  # phi_c_cov_deg_pa is slope_c_cov by the delta method
     phi_ci_deg: tuple[float, float]
     c_ci_pa: tuple[float, float]
     slope: float
@@ -52,7 +50,7 @@ class LineFit:
         return centre - half, centre + half
 
     def to_dict(self) -> dict:
-        return json_safe(asdict(self))
+        return json_safe(inline_estimate(asdict(self)))
 
 
 def _t_crit(n: int) -> float:
@@ -100,11 +98,9 @@ def fit_failure_line(sigma, tau, n_failed: int = 0, min_tests: int = 3) -> LineF
         repeats = y[x == level]
         spread[str(float(level))] = float(np.std(repeats, ddof=1)) if repeats.size > 1 else math.nan
 
+    slope_c_cov = float(-x_mean * s2 / sxx)
     return LineFit(
-        phi_deg=math.degrees(math.atan(slope)),
-        c_pa=c,
-        phi_se_deg=math.degrees(slope_se / (1.0 + slope**2)),
-        c_se_pa=c_se,
+        estimate=LineEstimate.of_slope(slope, c, slope_se, c_se, slope_c_cov),
         phi_ci_deg=(
             math.degrees(math.atan(slope - t * slope_se)),
             math.degrees(math.atan(slope + t * slope_se)),
@@ -117,7 +113,7 @@ def fit_failure_line(sigma, tau, n_failed: int = 0, min_tests: int = 3) -> LineF
         n_failed=int(n_failed),
         n_levels=int(levels.size),
         spread_pa=spread,
-        slope_c_cov=float(-x_mean * s2 / sxx),
+        slope_c_cov=slope_c_cov,
     )
 
 

@@ -9,17 +9,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from yadecal.line.estimate import HasEstimate, LineEstimate
 from yadecal.line.fitting import fit_failure_line
 
 
 @dataclass
-class Line:
+class Line(HasEstimate):
     """TEST DOUBLE of calibration.run.LineEvaluation: a fitted line and its tests' records."""
 
-    phi_deg: float
-    c_pa: float
-    phi_se_deg: float
-    c_se_pa: float
+    estimate: LineEstimate
     n_tests: int
     tests: list
 
@@ -28,7 +26,7 @@ class Line:
         """The line fitted to the tests' normal and peak shear stresses."""
         fit = fit_failure_line([t["normal_stress_pa"] for t in tests],
                                [t["peak_shear_stress_pa"] for t in tests])
-        return cls(fit.phi_deg, fit.c_pa, fit.phi_se_deg, fit.c_se_pa, len(tests), tests)
+        return cls(fit.estimate, len(tests), tests)
 
     def to_dict(self) -> dict:
         return {"tests": self.tests}

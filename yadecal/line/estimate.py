@@ -1,0 +1,70 @@
+"""A failure line's phi and c with their uncertainty: one type for every place that has one."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+FLAT_KEYS = ("phi_deg", "c_pa", "phi_se_deg", "c_se_pa")  # an estimate's keys in the JSON files
+
+
+@dataclass(frozen=True)
+class LineEstimate:
+    """phi and c of a line with their standard errors and covariance.
+
+    The fit, the calibrator's evaluation and evidence, the outcome, the target and the yield
+    locus all carry a line with its uncertainty: one shape, so they pass it to one another
+    instead of copying four numbers field by field.
+    """
+
+    phi_deg: float
+    c_pa: float
+    phi_se_deg: float
+    c_se_pa: float
+    phi_c_cov_deg_pa: float = 0.0
+
+    @classmethod
+    def of_slope(cls, slope: float, c_pa: float, slope_se: float, c_se_pa: float,
+                 slope_c_cov: float) -> LineEstimate:
+        """The estimate of a line fitted as tau = slope * sigma + c, phi = atan(slope)."""
+        return cls(math.degrees(math.atan(slope)), c_pa, phi_error_deg(slope, slope_se),
+                   c_se_pa, phi_error_deg(slope, slope_c_cov))
+
+    def flat(self) -> dict[str, float]:
+        """phi, c and their standard errors under the keys the JSON files have always had."""
+        return {key: getattr(self, key) for key in FLAT_KEYS}
+
+
+def phi_error_deg(slope: float, slope_error: float) -> float:
+    """A slope's standard error, or its covariance with c, as phi's (deg) by the delta method."""
+    return math.degrees(slope_error / (1.0 + slope**2))
+
+
+class HasEstimate:
+    """Read access to the `estimate` of a type that holds one, as its own phi and c."""
+
+    estimate: LineEstimate
+
+    @property
+    def phi_deg(self) -> float:
+        return self.estimate.phi_deg
+
+    @property
+    def c_pa(self) -> float:
+        return self.estimate.c_pa
+
+    @property
+    def phi_se_deg(self) -> float:
+        return self.estimate.phi_se_deg
+
+    @property
+    def c_se_pa(self) -> float:
+        return self.estimate.c_se_pa
+
+
+def inline_estimate(record: dict) -> dict:
+    """An asdict() record with its "estimate" as flat keys in its place: the files' layout."""
+    flat: dict = {}
+    for key, value in record.items():
+        flat |= {k: value[k] for k in FLAT_KEYS} if key == "estimate" else {key: value}
+    return flat
