@@ -27,6 +27,7 @@ import numpy as np
 
 from benchmarks.calibrators import parse_truth
 from yadecal.calibration.calibrator import Status, Target, calibrate
+from yadecal.line.estimate import LineEstimate
 from yadecal.sim.store import json_safe
 from yadecal.testing.noisy import (
     BOUNDS,
@@ -54,8 +55,9 @@ def measured_target(problem, seed: int, tests: int, peak=response):
     (not the calibration's), carrying its standard errors."""
     line = NoisyShearDouble(seed=TARGET_SEED + seed, repeats=tests // len(STRESSES),
                             peak=peak).line(TRUTH)
-    return dataclasses.replace(problem.target, phi_deg=line.phi_deg, c_pa=line.c_pa,
-                               phi_se_deg=line.phi_se_deg, c_se_pa=line.c_se_pa)
+    # its standard errors only, as the results were measured: no Cov(phi, c)
+    estimate = dataclasses.replace(line.estimate, phi_c_cov_deg_pa=0.0)
+    return dataclasses.replace(problem.target, estimate=estimate)
 
 
 def one_run(start: dict, seed: int, method: str, budget: int, residual: bool,
@@ -71,13 +73,14 @@ def one_run(start: dict, seed: int, method: str, budget: int, residual: bool,
         problem = dataclasses.replace(problem, target=measured_target(problem, seed, target_tests,
                                                                       peak))
     if residual:
-        line = Target(*residual_response(TRUTH), *RESIDUAL_TOLERANCES)
+        line = Target(LineEstimate(*residual_response(TRUTH), 0.0, 0.0), *RESIDUAL_TOLERANCES)
         problem = dataclasses.replace(
             problem, target=dataclasses.replace(problem.target, residual=line))
     outcome = calibrate(problem, NoisyShearDouble(seed=seed, peak=peak))
     phi, c = peak(outcome.parameters)
     true_phi, true_c = peak(TRUTH)  # the material's line
-    target = dataclasses.replace(problem.target, phi_deg=true_phi, c_pa=true_c)
+    target = dataclasses.replace(problem.target,
+                                 estimate=LineEstimate(true_phi, true_c, 0.0, 0.0))
     reports = {r.name: r for r in outcome.identification.parameters}
     return {
         "status": outcome.status.name,

@@ -537,7 +537,7 @@ def test_the_three_parameter_target_comes_from_the_truth_line_and_loads(tmp_path
     three_target.main([str(tmp_path / "line.json"), str(base), str(out)])
     target = problem_of(load_config(out)).target
     assert target.residual.c_pa == 0.0 and target.residual.c_tol_pa == 500.0
-    assert abs(target.phi_c_cov_deg_pa) <= 0.8 * 500.0
+    assert abs(target.estimate.phi_c_cov_deg_pa) <= 0.8 * 500.0
     assert (target.density.value, target.density.normal_stress_pa) == (1540.0, 10000.0)
     assert target.density.se == 3.0 and target.density.tolerance == 15.4
     assert [p.name for p in problem_of(load_config(out)).parameters] == [

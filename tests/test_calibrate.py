@@ -57,7 +57,7 @@ def make_problem(start, names=("friction_deg", "rolling_eta", "cohesion"), truth
         nonlinear=kw.pop("nonlinear", False), phi_per_cohesion=kw.pop("phi_per_cohesion", 0.0)
     ).response(truth)
     tol = kw.pop("tol", (0.5, 20.0))
-    target = Target(kw.pop("phi", phi), kw.pop("c", c), *tol)
+    target = Target(LineEstimate(kw.pop("phi", phi), kw.pop("c", c), 0.0, 0.0), *tol)
     return Problem(params, target, **kw)
 
 

@@ -13,6 +13,7 @@ from yadecal.calibration.identification import identify
 from yadecal.calibration.model import fit_local_model
 from yadecal.calibration.moves import Planner
 from yadecal.calibration.problem import default_scale
+from yadecal.line.estimate import LineEstimate
 from yadecal.testing.noisy import STARTS, TRUTH, NoisyShearDouble, noisy_problem
 
 STRESSES = np.array([10e3, 20e3, 30e3, 40e3])
@@ -235,8 +236,8 @@ def weak_friction_problem(max_simulations=2000):
     """Friction moves phi by 0.1 deg per deg (the target needs 40 deg, the start is 20)."""
     return Problem(
         (Parameter("friction_deg", 20.0, 5.0, 45.0),),
-        Target(32.0, 0.0, 0.5, 1e9), method="joint", max_simulations=max_simulations,
-        tests_per_line=8,
+        Target(LineEstimate(32.0, 0.0, 0.0, 0.0), 0.5, 1e9), method="joint",
+        max_simulations=max_simulations, tests_per_line=8,
     )
 
 

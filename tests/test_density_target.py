@@ -24,6 +24,7 @@ from yadecal.calibration.reach import BoundLine, estimate_reach
 from yadecal.calibration.run import measured_stages, problem_of
 from yadecal.calibration.sensitivity import study
 from yadecal.config import load_config
+from yadecal.line.estimate import LineEstimate
 from yadecal.schema import ConfigError
 
 CALIBRATION = """
@@ -72,7 +73,8 @@ def test_a_line_density_has_the_spread_of_its_tests():
 
 
 def test_the_density_is_the_last_value_of_a_target():
-    target = Target(30.0, 0.0, 1.0, 100.0, density=DensityTarget(1500.0, 10.0, 1e4, se=3.0))
+    target = Target(LineEstimate(30.0, 0.0, 0.0, 0.0), 1.0, 100.0,
+                    density=DensityTarget(1500.0, 10.0, 1e4, se=3.0))
     assert target.names == ("phi", "c", DENSITY)
     assert target.units == ("deg", "Pa", "kg/m3")
     assert list(target.goal) == [30.0, 0.0, 1500.0]

@@ -20,6 +20,7 @@ from yadecal.calibration.locus_model import LocusFit, fit_preshear_model, locus_
 from yadecal.calibration.model import fit_local_model
 from yadecal.calibration.plan import make_plan
 from yadecal.calibration.problem import LocusTarget, Parameter, Problem, Target
+from yadecal.line.estimate import LineEstimate
 from yadecal.line.yield_locus import mohr_evaluation
 from yadecal.testing.common import Line, noise_rng
 from yadecal.testing.noisy import STRESSES
@@ -83,7 +84,8 @@ def problem(names: tuple[str, ...], start: dict[str, float] = START) -> Problem:
     tolerances = {"sigma_c": 0.05 * truth["sigma_c"], "ffc": 0.03 * truth["ffc"], "phi_e": 0.5}
     locus = tuple(LocusTarget(name, truth[name], tolerances[name]) for name in names)
     parameters = tuple(Parameter(n, start[n], *BOUNDS[n], "linear") for n in TRUTH)
-    return Problem(parameters, Target(phi, c, 0.5, 150.0, locus=locus), method="joint",
+    target = Target(LineEstimate(phi, c, 0.0, 0.0), 0.5, 150.0, locus=locus)
+    return Problem(parameters, target, method="joint",
                    max_simulations=600, tests_per_line=8, preshear_normal_stress_pa=SIGMA_PRE)
 
 

@@ -25,7 +25,8 @@ def line(phi_deg: float, c_pa: float, wobble: float = 50.0) -> Measurement:
 
 
 def problem(phi_deg: float, c_pa: float, *parameters: Parameter) -> Problem:
-    return Problem(parameters=parameters, target=Target(phi_deg, c_pa, 1.0, 500.0),
+    target = Target(LineEstimate(phi_deg, c_pa, 0.0, 0.0), 1.0, 500.0)
+    return Problem(parameters=parameters, target=target,
                    tests_per_line=len(STRESSES) * 2)
 
 

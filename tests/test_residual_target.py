@@ -17,6 +17,7 @@ from yadecal.calibration.calibrator import Parameter, Problem, Status, Target, c
 from yadecal.calibration.model import StackedFit, fit_local_model
 from yadecal.calibration.run import problem_of
 from yadecal.config import parse_config
+from yadecal.line.estimate import LineEstimate
 from yadecal.testing.common import Line, noise_rng
 from yadecal.testing.noisy import STRESSES
 
@@ -65,10 +66,11 @@ class ValleyDouble:
 def problem(with_residual: bool) -> Problem:
     phi, c = peak_line(TRUTH)
     phi_r, c_r = residual_line(TRUTH)
-    residual = Target(phi_r, c_r, 0.5, 300.0) if with_residual else None
+    residual = Target(LineEstimate(phi_r, c_r, 0.0, 0.0), 0.5, 300.0) if with_residual else None
     # linear cohesion: the valley is straight in the scaled parameters, as the model sees it
     parameters = tuple(Parameter(n, START[n], *BOUNDS[n], "linear") for n in TRUTH)
-    return Problem(parameters, Target(phi, c, 0.5, 150.0, residual=residual), method="joint",
+    target = Target(LineEstimate(phi, c, 0.0, 0.0), 0.5, 150.0, residual=residual)
+    return Problem(parameters, target, method="joint",
                    max_simulations=600, tests_per_line=8)
 
 

@@ -21,7 +21,7 @@ PARAMETERS = (
     Parameter("shear_cohesion", 1e5, 0.0, 2e5),
     Parameter("young", 5e7, 2e7, 8e7),  # moves nothing in this double
 )
-PROBLEM = Problem(PARAMETERS, Target(30.0, 5000.0, 1.0, 500.0))
+PROBLEM = Problem(PARAMETERS, Target(LineEstimate(30.0, 5000.0, 0.0, 0.0), 1.0, 500.0))
 
 
 def double_line(point: dict, seed: int, noise_pa: float = 150.0) -> Measurement:

@@ -17,6 +17,7 @@ from yadecal.calibration.evidence import Evidence
 from yadecal.calibration.identification import Identification, identify
 from yadecal.calibration.problem import PHI, C
 from yadecal.calibration.remedy import remedies
+from yadecal.line.estimate import HasEstimate, LineEstimate, inline_estimate
 
 
 class Status(enum.Enum):
@@ -50,15 +51,12 @@ class Status(enum.Enum):
 
 
 @dataclass
-class Outcome:
+class Outcome(HasEstimate):
     status: Status
     message: str
     parameters: dict[str, float]
     parameter_se: dict[str, float]  # linearised from the interval; nan where not identified
-    phi_deg: float  # the local model at the calibrated point: every test near it counts
-    c_pa: float
-    phi_se_deg: float
-    c_se_pa: float
+    estimate: LineEstimate  # the local model at the calibrated point: every test near it counts
     n_simulations: int
     jacobian: list[list[float]]  # d(phi_deg, c_pa) / d(parameter), physical units
     jacobian_rows: list[str]
@@ -77,7 +75,8 @@ class Outcome:
 
     def to_dict(self) -> dict:
         """JSON-ready form for reports (NaN stays NaN)."""
-        record = {**asdict(self), "status": self.status.name, "exit_code": self.exit_code}
+        record = {**inline_estimate(asdict(self)), "status": self.status.name,
+                  "exit_code": self.exit_code}
         record["identification"] = self.identification.to_dict()
         return record
 
@@ -91,7 +90,7 @@ def build_outcome(
     target = problem.target
     fit = evidence.fit(point) if evidence.primary()[2] else None
     nan = np.full(len(target.goal), math.nan)
-    estimate = fit.macros(fit.center) if fit else nan
+    values = fit.macros(fit.center) if fit else nan
     se = fit.macro_se(fit.center) if fit else nan
     identification = identify(
         fit, problem.parameters, point, target.goal, target.tolerance, set_aside,
@@ -108,10 +107,8 @@ def build_outcome(
         message=message,
         parameters=dict(point),
         parameter_se=_parameter_se(identification, problem.parameters),
-        phi_deg=float(estimate[PHI]),
-        c_pa=float(estimate[C]),
-        phi_se_deg=float(se[PHI]),
-        c_se_pa=float(se[C]),
+        estimate=LineEstimate(float(values[PHI]), float(values[C]), float(se[PHI]),
+                              float(se[C])),
         n_simulations=evidence.spent,
         jacobian=(jacobian / per_unit).tolist(),
         jacobian_rows=[name.replace(" ", "_") + {"deg": "_deg", "Pa": "_pa"}.get(unit, "")
@@ -134,7 +131,7 @@ def build_outcome(
             {"name": name, "value": float(value), "se": float(error), "unit": unit,
              "target": float(goal), "tolerance": float(tolerance)}
             for name, value, error, unit, goal, tolerance in zip(
-                target.names, estimate, se, target.units, target.goal, target.tolerance,
+                target.names, values, se, target.units, target.goal, target.tolerance,
                 strict=True)
         ],
     )

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from yadecal.config import COHESION_PARAMETERS
+from yadecal.line.estimate import HasEstimate, LineEstimate
 
 LOG_SCALED = COHESION_PARAMETERS | {"young"}  # parameters whose useful values span decades
 METHODS = ("staged", "joint")
@@ -129,20 +130,16 @@ DENSITY = "bulk density"  # its name among a target's values; unit kg/m3, stage 
 
 
 @dataclass(frozen=True)
-class Target:
+class Target(HasEstimate):
     """The line to match; `residual`, when given, is the residual line to match as well (the
     peak's own strength is the problem's `strength`, then "peak"), and `locus` the values of
     the Jenike yield locus to match as well, and `density` the bulk density (last)."""
 
-    phi_deg: float
-    c_pa: float
+    estimate: LineEstimate  # the measured line with its own errors (a lab line's fit)
     phi_tol_deg: float
     c_tol_pa: float
     residual: Target | None = None
-    phi_se_deg: float = 0.0  # the measured target's own standard errors
-    c_se_pa: float = 0.0
     locus: tuple[LocusTarget, ...] = ()
-    phi_c_cov_deg_pa: float = 0.0  # Cov(phi, c) of the measured line (a lab line's fit)
     density: DensityTarget | None = None
 
     def __post_init__(self):
@@ -209,7 +206,8 @@ class Target:
         Cov(phi, c), which a fitted line has strongly negative."""
         covariance = np.diag(self.uncertainty**2)
         for k, line in enumerate(self.lines()):
-            covariance[2 * k, 2 * k + 1] = covariance[2 * k + 1, 2 * k] = line.phi_c_cov_deg_pa
+            covariance[2 * k, 2 * k + 1] = covariance[2 * k + 1, 2 * k] = (
+                line.estimate.phi_c_cov_deg_pa)
         return covariance
 
     def misfit(self, values: np.ndarray) -> np.ndarray:

@@ -31,7 +31,7 @@ from yadecal.calibration.problem import DensityTarget, LocusTarget, point_key
 from yadecal.calibration.reach import BoundLine, Reach, bound_points, estimate_reach
 from yadecal.calibration.report import FinalLines, core_hours, plot_final_lines, write_summary
 from yadecal.calibration.sensitivity import Sensitivity, study
-from yadecal.config import Config, key_defaults
+from yadecal.config import Config, TargetSection, key_defaults
 from yadecal.line.estimate import HasEstimate, LineEstimate
 from yadecal.line.failure_line import LineRun, design, fit_records, write_outputs
 from yadecal.sim.engine import find_engine
@@ -110,6 +110,12 @@ def journal_fingerprint(config: Config, yade_version: str) -> dict[str, object]:
     return kept | {"yade.version": yade_version, "yadecal.version": __version__}
 
 
+def _line_estimate(target: TargetSection, prefix: str = "") -> LineEstimate:
+    """A line of [target] (its keys with `prefix`): they are named as LineEstimate's fields."""
+    return LineEstimate(*(getattr(target, prefix + f.name) for f in dataclasses.fields(
+        LineEstimate)))
+
+
 def problem_of(config: Config) -> Problem:
     target, calibration = config.target, config.calibration
     return Problem(
@@ -119,16 +125,9 @@ def problem_of(config: Config) -> Problem:
             for p in calibration.parameters
         ),
         target=Target(
-            target.phi_deg, target.c_pa, target.phi_tol_deg, target.c_tol_pa,
-            residual=Target(target.residual_phi_deg, target.residual_c_pa,
-                            target.residual_phi_tol_deg, target.residual_c_tol_pa,
-                            phi_se_deg=target.residual_phi_se_deg,
-                            c_se_pa=target.residual_c_se_pa,
-                            phi_c_cov_deg_pa=target.residual_phi_c_cov_deg_pa)
-            if target.has_residual() else None,
-            phi_se_deg=target.phi_se_deg,
-            c_se_pa=target.c_se_pa,
-            phi_c_cov_deg_pa=target.phi_c_cov_deg_pa,
+            _line_estimate(target), target.phi_tol_deg, target.c_tol_pa,
+            residual=Target(_line_estimate(target, "residual_"), target.residual_phi_tol_deg,
+                            target.residual_c_tol_pa) if target.has_residual() else None,
             locus=tuple(
                 LocusTarget(name, *(getattr(target, key) for key in keys))
                 for name, keys in target.locus_keys().items()

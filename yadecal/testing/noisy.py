@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 from yadecal.calibration.problem import Parameter, Problem, Target, default_scale
+from yadecal.line.estimate import LineEstimate
 from yadecal.sim.outcomes import TestStatus
 from yadecal.testing.common import Line, noise_rng
 
@@ -101,6 +102,7 @@ def noisy_problem(
         for name in TRUTH
     )
     return Problem(
-        parameters, Target(phi, c, phi_tol_deg, c_tol_fraction * c), method=method,
+        parameters, Target(LineEstimate(phi, c, 0.0, 0.0), phi_tol_deg, c_tol_fraction * c),
+        method=method,
         max_simulations=max_simulations, tests_per_line=repeats * len(STRESSES),
     )

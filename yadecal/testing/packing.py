@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 from yadecal.calibration.problem import DensityTarget, Parameter, Problem, Target, default_scale
+from yadecal.line.estimate import LineEstimate
 from yadecal.sim.outcomes import TestStatus
 from yadecal.testing.common import Line, noise_rng
 
@@ -82,8 +83,9 @@ def packing_problem(with_density: bool = True, with_residual: bool = True,
     parameters = tuple(Parameter(name, START[name], *BOUNDS[name],
                                  default_scale(name, *BOUNDS[name])) for name in TRUTH)
     target = Target(
-        phi, c, 0.5, 0.1 * c,
-        residual=Target(phi_r, c_r + 500.0, 0.5, 1000.0) if with_residual else None,
+        LineEstimate(phi, c, 0.0, 0.0), 0.5, 0.1 * c,
+        residual=Target(LineEstimate(phi_r, c_r + 500.0, 0.0, 0.0), 0.5, 1000.0)
+        if with_residual else None,
         density=DensityTarget(density(TRUTH, STRESSES[0]), 5.0, STRESSES[0])
         if with_density else None,
     )
