@@ -102,13 +102,15 @@ def build_outcome(
     names = evidence.names
     jacobian = fit.jacobian() if fit else np.full((len(target.goal), len(names)), np.nan)
     per_unit = np.array([p.per_unit(point[p.name]) for p in problem.parameters])
+    rho = _phi_c_correlation(fit) if fit else math.nan
+    phi_se, c_se = float(se[PHI]), float(se[C])
     return Outcome(
         status=status,
         message=message,
         parameters=dict(point),
         parameter_se=_parameter_se(identification, problem.parameters),
-        estimate=LineEstimate(float(values[PHI]), float(values[C]), float(se[PHI]),
-                              float(se[C])),
+        estimate=LineEstimate(float(values[PHI]), float(values[C]), phi_se, c_se,
+                              rho * phi_se * c_se if math.isfinite(rho) else 0.0),
         n_simulations=evidence.spent,
         jacobian=(jacobian / per_unit).tolist(),
         jacobian_rows=[name.replace(" ", "_") + {"deg": "_deg", "Pa": "_pa"}.get(unit, "")
@@ -119,7 +121,7 @@ def build_outcome(
         caveat=_caveat(status, identification),
         model={
             "noise_sd_pa": fit.noise_sd_pa if fit else math.nan,
-            "phi_c_correlation": _phi_c_correlation(fit) if fit else math.nan,  # for a band
+            "phi_c_correlation": rho,  # for a band
             "n_tests": fit.n_tests if fit else 0,
             "n_failed": evidence.spent - len(evidence.primary()[2]),  # tests without a strength
             "effective_tests": fit.effective_tests if fit else 0.0,
@@ -139,7 +141,7 @@ def build_outcome(
 
 def _phi_c_correlation(fit) -> float:
     """Correlation of the model's phi and c at its centre: with their standard errors it
-    gives the band of the model's line tau(sigma)."""
+    gives the band of the model's line tau(sigma) (its estimate's covariance)."""
     gradient = fit.macro_gradient(fit.center)[[PHI, C]]
     covariance = gradient @ fit.covariance @ gradient.T
     scale = math.sqrt(covariance[0, 0] * covariance[1, 1])

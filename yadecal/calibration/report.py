@@ -52,16 +52,9 @@ def core_hours(store: RunStore, threads: int) -> float:
 
 
 def _model_band(outcome: Outcome, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The local model's line at the calibrated point and its 95% band, from the standard
-    errors of phi and c and their correlation (taken as 0 when the model has none)."""
-    slope = math.tan(math.radians(outcome.phi_deg))
-    slope_se = (1.0 + slope**2) * math.radians(outcome.phi_se_deg)
-    rho = outcome.model.get("phi_c_correlation", math.nan)
-    rho = rho if rho is not None and math.isfinite(rho) else 0.0
-    centre = outcome.c_pa + slope * sigma
-    var = (outcome.c_se_pa**2 + (sigma * slope_se) ** 2
-           + 2.0 * sigma * rho * outcome.c_se_pa * slope_se)
-    half = Z95 * np.sqrt(np.clip(var, 0.0, None))
+    """The local model's line at the calibrated point and its 95% band."""
+    centre = outcome.c_pa + math.tan(math.radians(outcome.phi_deg)) * sigma
+    half = Z95 * outcome.estimate.tau_se(sigma)
     return centre, centre - half, centre + half
 
 

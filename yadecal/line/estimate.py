@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 FLAT_KEYS = ("phi_deg", "c_pa", "phi_se_deg", "c_se_pa")  # an estimate's keys in the JSON files
 
 
@@ -29,6 +31,15 @@ class LineEstimate:
         """The estimate of a line fitted as tau = slope * sigma + c, phi = atan(slope)."""
         return cls(math.degrees(math.atan(slope)), c_pa, phi_error_deg(slope, slope_se),
                    c_se_pa, phi_error_deg(slope, slope_c_cov))
+
+    def tau_se(self, sigma) -> np.ndarray:
+        """Standard error of the line's tau at `sigma` (the width of its band), by the delta
+        method back from phi to the slope."""
+        per_deg = math.radians(1.0) * (1.0 + math.tan(math.radians(self.phi_deg)) ** 2)
+        slope_se, slope_c_cov = per_deg * self.phi_se_deg, per_deg * self.phi_c_cov_deg_pa
+        sigma = np.asarray(sigma, dtype=float)
+        var = self.c_se_pa**2 + (sigma * slope_se) ** 2 + 2.0 * sigma * slope_c_cov
+        return np.sqrt(np.clip(var, 0.0, None))
 
     def flat(self) -> dict[str, float]:
         """phi, c and their standard errors under the keys the JSON files have always had."""

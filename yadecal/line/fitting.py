@@ -43,9 +43,7 @@ class LineFit(HasEstimate):
 
     def confidence_band(self, sigma) -> tuple[np.ndarray, np.ndarray]:
         """95% confidence band of the mean line at ``sigma`` (nan when the fit has no dof)."""
-        sigma = np.asarray(sigma, dtype=float)
-        var = self.c_se_pa**2 + sigma**2 * self.slope_se**2 + 2.0 * sigma * self.slope_c_cov
-        half = _t_crit(self.n_used) * np.sqrt(var)
+        half = _t_crit(self.n_used) * self.estimate.tau_se(sigma)
         centre = self.predict(sigma)
         return centre - half, centre + half
 
