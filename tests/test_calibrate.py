@@ -30,6 +30,7 @@ from yadecal.calibration.journal import Journal
 from yadecal.calibration.plots import plot_convergence
 from yadecal.calibration.run import journal_fingerprint
 from yadecal.config import ConfigError, parse_config
+from yadecal.line.estimate import LineEstimate
 from yadecal.testing.analytic import (
     STRESSES,
     AnalyticShearDouble,
@@ -56,7 +57,7 @@ def make_problem(start, names=("friction_deg", "rolling_eta", "cohesion"), truth
         nonlinear=kw.pop("nonlinear", False), phi_per_cohesion=kw.pop("phi_per_cohesion", 0.0)
     ).response(truth)
     tol = kw.pop("tol", (0.5, 20.0))
-    target = Target(kw.pop("phi", phi), kw.pop("c", c), *tol)
+    target = Target(LineEstimate(kw.pop("phi", phi), kw.pop("c", c), 0.0, 0.0), *tol)
     return Problem(params, target, **kw)
 
 
@@ -361,7 +362,7 @@ def test_unfittable_start_point_raises():
             tests = [{"normal_stress_pa": sigma, "seed": 1, "status": "crashed",
                       "peak_shear_stress_pa": None, "residual_shear_stress_pa": None}
                      for sigma in self.stresses]
-            return LineDouble(math.nan, math.nan, math.nan, math.nan, len(tests), tests)
+            return LineDouble(LineEstimate(*(math.nan,) * 4), len(tests), tests)
 
     with pytest.raises(CalibrationError):
         calibrate(make_problem(STARTS[0]), Failing())

@@ -24,6 +24,7 @@ from yadecal.calibration.reach import BoundLine, estimate_reach
 from yadecal.calibration.run import measured_stages, problem_of
 from yadecal.calibration.sensitivity import study
 from yadecal.config import load_config
+from yadecal.line.estimate import LineEstimate
 from yadecal.schema import ConfigError
 
 CALIBRATION = """
@@ -72,7 +73,8 @@ def test_a_line_density_has_the_spread_of_its_tests():
 
 
 def test_the_density_is_the_last_value_of_a_target():
-    target = Target(30.0, 0.0, 1.0, 100.0, density=DensityTarget(1500.0, 10.0, 1e4, se=3.0))
+    target = Target(LineEstimate(30.0, 0.0, 0.0, 0.0), 1.0, 100.0,
+                    density=DensityTarget(1500.0, 10.0, 1e4, se=3.0))
     assert target.names == ("phi", "c", DENSITY)
     assert target.units == ("deg", "Pa", "kg/m3")
     assert list(target.goal) == [30.0, 0.0, 1500.0]
@@ -144,8 +146,7 @@ def _sensitivity(densities: bool):
         line = double.line(point, replicate)
         tests = tuple(t if densities else {k: v for k, v in t.items() if "density" not in k}
                       for t in line.tests)
-        return Measurement(line.phi_deg, line.c_pa, line.phi_se_deg, line.c_se_pa,
-                           line.n_tests, tests)
+        return Measurement(line.estimate, line.n_tests, tests)
 
     start = {p.name: p.start for p in problem.parameters}
     pilot = [measured(start, r) for r in (0, 1)]
@@ -222,8 +223,7 @@ def test_the_plan_tells_a_density_the_bounds_cannot_pack_before_the_calibration(
 
     def measured(point: dict, replicate: int) -> Measurement:
         line = double.line(point, replicate)
-        return Measurement(line.phi_deg, line.c_pa, line.phi_se_deg, line.c_se_pa,
-                           line.n_tests, tuple(line.tests))
+        return Measurement(line.estimate, line.n_tests, tuple(line.tests))
 
     start = {p.name: p.start for p in problem.parameters}
     reach = estimate_reach(problem, [measured(start, r) for r in (0, 1)],

@@ -13,6 +13,7 @@ from yadecal.calibration.evidence import Measurement
 from yadecal.calibration.problem import Parameter, Problem, Target
 from yadecal.calibration.reach import BoundLine
 from yadecal.calibration.sensitivity import study
+from yadecal.line.estimate import LineEstimate
 
 STRESSES = (10e3, 20e3, 30e3, 40e3)
 PARAMETERS = (
@@ -21,7 +22,7 @@ PARAMETERS = (
     Parameter("shear_cohesion", 1e5, 0.0, 2e5),
     Parameter("young", 5e7, 2e7, 8e7),  # moves nothing in this double
 )
-PROBLEM = Problem(PARAMETERS, Target(30.0, 5000.0, 1.0, 500.0))
+PROBLEM = Problem(PARAMETERS, Target(LineEstimate(30.0, 5000.0, 0.0, 0.0), 1.0, 500.0))
 
 
 def double_line(point: dict, seed: int, noise_pa: float = 150.0) -> Measurement:
@@ -33,7 +34,7 @@ def double_line(point: dict, seed: int, noise_pa: float = 150.0) -> Measurement:
     tests = tuple({"normal_stress_pa": s, "status": "ok",
                    "peak_shear_stress_pa": slope * s + c + rng.normal(0.0, noise_pa)}
                   for s in STRESSES for _ in range(2))
-    return Measurement(math.nan, math.nan, math.nan, math.nan, len(tests), tests)
+    return Measurement(LineEstimate(*(math.nan,) * 4), len(tests), tests)
 
 
 def run_study(noise_pa: float = 150.0):
@@ -85,8 +86,7 @@ def test_a_jenike_study_reports_the_locus_values_with_their_errors():
 
     def measured(point, replicate):
         line = jenike.line(point, replicate)
-        return Measurement(math.nan, math.nan, math.nan, math.nan, line.n_tests,
-                           tuple(line.tests))
+        return Measurement(line.estimate, line.n_tests, tuple(line.tests))
 
     pilot = [measured(START, r) for r in (0, 1)]
     bounds = [BoundLine(p, side, measured(START | {p.name: getattr(p, side)}, 5 + k))

@@ -27,6 +27,7 @@ from yadecal.calibration.locus_model import locus_gradient, locus_values
 from yadecal.calibration.model import sandwich
 from yadecal.calibration.problem import DENSITY, LOCUS_MACROS, Problem
 from yadecal.calibration.reach import BoundLine
+from yadecal.line.estimate import phi_error_deg
 from yadecal.line.fitting import FitError, LineFit, fit_failure_line
 
 SIGNIFICANT = 2.0  # standard errors: an effect beyond this is measured
@@ -163,7 +164,7 @@ class _Line:
         sxx = float(np.sum((self.sigma - self.sigma.mean()) ** 2))
         slope_se = noise_sd / math.sqrt(sxx)
         if index == 0:
-            return self.fit.phi_deg, math.degrees(slope_se / (1.0 + self.fit.slope**2))
+            return self.fit.phi_deg, phi_error_deg(self.fit.slope, slope_se)
         n = len(self.sigma)
         return self.fit.c_pa, noise_sd * math.sqrt(1.0 / n + self.sigma.mean() ** 2 / sxx)
 
@@ -173,7 +174,7 @@ class _Line:
         sxx = float(np.sum((self.sigma - mean) ** 2))
         slope_c = noise_sd**2 / sxx * np.array([[1.0, -mean], [-mean, sxx / len(self.sigma)
                                                                 + mean**2]])
-        scale = np.diag([math.degrees(1.0 / (1.0 + self.fit.slope**2)), 1.0])
+        scale = np.diag([phi_error_deg(self.fit.slope, 1.0), 1.0])
         return scale @ slope_c @ scale
 
 
