@@ -24,7 +24,7 @@ from yadecal.sim.runner import SCRIPT_FILE
 from yadecal.sim.store import RESULT_FILE, RunStore, StoreKind, write_json_atomic
 
 MODULES = ("benchlib", "calibration_noise", "calibration_width", "calibrators",
-           "common_consolidation", "density_friction",
+           "common_consolidation", "density_effect",
            "comparison_plot", "comparison_report", "comparison_table", "failure_line",
            "lab_limit", "lab_sheet", "lip_share", "noise_compare", "overhead", "peak_estimators",
            "quasistatic", "scaling", "speedup", "step_cost")
@@ -544,14 +544,14 @@ def test_the_three_parameter_target_comes_from_the_truth_line_and_loads(tmp_path
         "friction_deg", "rolling_eta", "cohesion"]
 
 
-def test_density_friction_pools_the_noise_and_gives_each_effect_per_degree():
-    from benchmarks.density_friction import study
+def test_density_effect_pools_the_noise_and_gives_each_effect_per_unit():
+    from benchmarks.density_effect import study
 
     samples = {10.0: np.array([1430.0, 1434.0, 1438.0]), 20.0: np.array([1400.0, 1402.0, 1404.0])}
     means, effects, noise = study(samples)
     assert [m["mean_kg_m3"] for m in means] == [1434.0, 1402.0]
     assert noise["dof"] == 4 and noise["noise_kg_m3"] == pytest.approx(math.sqrt(40 / 4))
-    assert effects[0]["per_deg_kg_m3"] == pytest.approx(-3.2)
+    assert effects[0]["per_unit_kg_m3"] == pytest.approx(-3.2)
     se = math.sqrt(10.0) * math.sqrt(2 / 3) / 10
-    assert effects[0]["se_per_deg"] == pytest.approx(se, abs=0.005)
+    assert effects[0]["se_per_unit"] == pytest.approx(se, abs=0.005)
     assert noise["ci95"][0] < noise["noise_kg_m3"] < noise["ci95"][1]
