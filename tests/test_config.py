@@ -14,6 +14,7 @@ from yadecal.config import (
     ConfigError,
     ParameterRange,
     astm_warning,
+    density_friction_warning,
     load_config,
     parse_config,
     printable,
@@ -245,3 +246,15 @@ def test_a_box_below_astm_proportions_is_warned_about_not_refused():
     tiny = load_config(campaigns / "tiny.toml")
     assert "ASTM D3080" in astm_warning(tiny) and "5.0 largest diameters" in astm_warning(tiny)
     assert astm_warning(load_config(campaigns / "astm.toml")) is None
+
+
+def test_a_density_target_that_cannot_see_the_friction_is_warned_about():
+    """Poured at a fixed friction, every sample packs alike: a density target then cannot
+    identify friction_deg (the ASTM configs pour at 15 deg; the lab-density one at its own)."""
+    configs = Path(__file__).parent.parent / "benchmarks" / "configs"
+    fixed = load_config(configs / "astm_three_calibration.toml")
+    warning = density_friction_warning(fixed)
+    assert "pours every sample at 15 deg" in warning and "friction_deg" in warning
+    own = resolve_target(load_config(configs / "lab_density_calibration.toml")).config
+    assert own.target.bulk_density_kg_m3 is not None and density_friction_warning(own) is None
+    assert density_friction_warning(load_config(configs / "lab_astm_calibration.toml")) is None

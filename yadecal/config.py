@@ -428,7 +428,8 @@ class TargetSection:
         doc="the lab's bulk density after consolidation, to match within "
             "`bulk_density_tol_kg_m3` as well as the line (every test reports its sample's: "
             "the spheres' mass over the volume under the lid); below the densest packing of "
-            "`particles.density`; not with the Jenike procedure")
+            "`particles.density`; not with the Jenike procedure. It moves with friction only "
+            "where each sample is poured at it (no `shear.preparation_friction_deg`: warned)")
     bulk_density_tol_kg_m3: float | None = _key(_POSITIVE, None, unit="kg/m3",
                                                 doc="tolerance on `bulk_density_kg_m3`, set "
                                                     "with it")
@@ -1157,6 +1158,22 @@ def astm_warning(config: Config, realised_diameter: float | None = None) -> str 
         f"{ASTM_HEIGHT_PER_DIAMETER}: wall effects are in its failure line; fine for a first "
         "look, not for a calibration of a material (see campaigns/astm.toml)"
     )
+
+
+def density_friction_warning(config: Config) -> str | None:
+    """A sentence for the user when a density target cannot see the friction calibrated: a
+    sample poured at a fixed friction packs alike whatever the friction it is sheared at
+    (benchmarks/README.md, the density study)."""
+    target, calibration = config.target, config.calibration
+    poured_at = config.shear.preparation_friction_deg
+    if (target is None or target.bulk_density_kg_m3 is None or calibration is None
+            or poured_at is None
+            or "friction_deg" not in {p.name for p in calibration.parameters}):
+        return None
+    return (f"warning: {config.source}: shear.preparation_friction_deg pours every sample at "
+            f"{poured_at:g} deg, so target.bulk_density_kg_m3 cannot move with friction_deg "
+            "and will not identify it: remove shear.preparation_friction_deg (and "
+            "consolidate_at_preparation_friction) to pour each sample at its own friction")
 
 
 def parse_config(data: dict, source: str) -> Config:

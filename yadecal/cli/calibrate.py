@@ -21,7 +21,7 @@ from yadecal.cli.common import (
     prepare_calibration,
     run_on,
 )
-from yadecal.config import astm_warning
+from yadecal.config import astm_warning, density_friction_warning
 from yadecal.sim.store import write_json_atomic
 
 
@@ -59,9 +59,9 @@ def calibrate(config: Path, out: Path, jobs, plan: bool):
     resolved, settings = prepare_calibration(config, jobs)
     loaded = resolved.config
     with output_directory(out), run_on(settings, str(config), loaded, out) as executor:
-        warning = astm_warning(loaded)
-        if warning:
-            click.echo(warning, err=True)
+        for warning in (astm_warning(loaded), density_friction_warning(loaded)):
+            if warning:
+                click.echo(warning, err=True)
         for message in resolved.messages():
             _log(message)
         write_json_atomic(out / "target.json", resolved.to_json())
