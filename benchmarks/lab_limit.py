@@ -6,9 +6,9 @@ out, and a steeper true slope would narrow the interval).
     python3 -m benchmarks.lab_limit CONFIG CALIBRATION_JSON
 
 CONFIG gives the parameters' bounds and scales, CALIBRATION_JSON (a finished calibration)
-its target with standard errors and covariance, and its Jacobian. Printed per parameter: the
-95% interval's width as a share of the scaled range, and how many lab tests of the same
-scatter would bring it below the share that counts as identified.
+its target with standard errors and covariance (and a bulk density's), and its Jacobian.
+Printed per parameter: the 95% interval's width as a share of the scaled range, and how many
+lab tests of the same scatter would bring it below the share that counts as identified.
 """
 
 from __future__ import annotations
@@ -30,8 +30,9 @@ def lab_limited_widths(calibration: dict, parameters) -> dict[str, float]:
     error alone."""
     names = calibration["jacobian_columns"]
     rows = calibration["jacobian_rows"]
-    if rows != ["phi_deg", "c_pa"]:
-        raise SystemExit(f"lab_limit reads a peak-line calibration, not rows {rows}")
+    if rows not in (["phi_deg", "c_pa"], ["phi_deg", "c_pa", "bulk_density"]):
+        raise SystemExit(f"lab_limit reads a peak-line calibration (with or without a bulk "
+                         f"density), not rows {rows}")
     by_name = {p.name: p for p in parameters}
     point = calibration["parameters"]
     # Slopes per unit of u: d value / d u at the calibrated point, by finite difference.
@@ -45,9 +46,12 @@ def lab_limited_widths(calibration: dict, parameters) -> dict[str, float]:
     jacobian = np.asarray(calibration["jacobian"], dtype=float) * np.asarray(per_unit)
     target = calibration["target"]
     cov = target["phi_c_cov_deg_pa"]
-    goal = np.array([[target["phi_se_deg"] ** 2, cov], [cov, target["c_se_pa"] ** 2]])
-    inverse = np.linalg.inv(jacobian)
-    spread = inverse @ goal @ inverse.T
+    goal = np.zeros((len(rows), len(rows)))
+    goal[:2, :2] = [[target["phi_se_deg"] ** 2, cov], [cov, target["c_se_pa"] ** 2]]
+    if len(rows) == 3:
+        goal[2, 2] = target["bulk_density_se_kg_m3"] ** 2
+    # generalised least squares: the parameters' spread that the target's errors leave
+    spread = np.linalg.inv(jacobian.T @ np.linalg.inv(goal) @ jacobian)
     return {name: 2 * CONFIDENCE_Z * math.sqrt(spread[k, k]) for k, name in enumerate(names)}
 
 

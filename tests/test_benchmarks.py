@@ -517,6 +517,14 @@ def test_lab_limit_carries_the_target_error_through_the_slopes():
     widths = lab_limited_widths(calibration, parameters)
     assert widths["friction_deg"] == pytest.approx(2 * 1.96 * 1.0 / 0.5 / 40, rel=1e-6)
     assert widths["cohesion"] == pytest.approx(2 * 1.96 * 500 / 0.1 / 1e6, rel=1e-6)
+    # a density of its own error beside the line: friction's two estimates combine
+    calibration |= {"jacobian_rows": ["phi_deg", "c_pa", "bulk_density"],
+                    "jacobian": [[0.5, 0.0], [0.0, 0.1], [-2.0, 0.0]]}
+    calibration["target"] |= {"bulk_density_se_kg_m3": 4.0}
+    combined = 1 / math.sqrt((0.5 / 1.0) ** 2 + (2.0 / 4.0) ** 2)
+    widths = lab_limited_widths(calibration, parameters)
+    assert widths["friction_deg"] == pytest.approx(2 * 1.96 * combined / 40, rel=1e-6)
+    assert widths["cohesion"] == pytest.approx(2 * 1.96 * 500 / 0.1 / 1e6, rel=1e-6)
 
 
 def test_the_three_parameter_target_comes_from_the_truth_line_and_loads(tmp_path):
