@@ -136,7 +136,8 @@ def test_exactly_equal_repeats_buy_seeds_instead_of_a_noise_floor():
     assert fit.noise_ratio == 0.0 and fit.noise_sd_pa > 0
     problem = types.SimpleNamespace(target=None, tests_per_line=4)
     evidence = types.SimpleNamespace(problem=problem, names=["a", "b"], left=8,
-                                     stresses=list(STRESSES))
+                                     stresses=list(STRESSES),
+                                     line_tests=lambda line: problem.tests_per_line)
     logged = []
     planner = Planner(evidence, logged.append)
     wanted = {0: 1e-3, 1: 1.0}  # far beyond what 8 tests buy at the residuals' spread

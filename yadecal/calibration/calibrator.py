@@ -48,7 +48,6 @@ from yadecal.calibration.evidence import (
 )
 from yadecal.calibration.journal import Journal
 from yadecal.calibration.moves import (
-    MAX_REPLICATES_PER_BATCH,
     NEGLIGIBLE,
     PERTURBATION,
     Planner,
@@ -208,10 +207,8 @@ class _Run:
         # what a decision there would send next: at most one batch of seeds, at the normal
         # stresses a replication would use
         stresses = self.planner.replication_stresses(fit, wanted)
-        batch_lines = MAX_REPLICATES_PER_BATCH * self.evidence.problem.tests_per_line // (
-            self.evidence.line_tests(LineRequest("replicate", {}, 1, stresses)))
         seeds = min(self.planner.lines_for_precision(fit, wanted, room, stresses=stresses),
-                    batch_lines) - 1
+                    self.planner.seed_lines_per_batch(stresses)) - 1
         ends = self._predicted(fit, known, estimate) == step
         lines = widen.around_step(self.planner, fit, self.stage, step, seeds, ends, stresses)
         return lines[int(stepped):][:room]

@@ -223,6 +223,13 @@ class Planner:
         fewer = self.lines_for_precision(fit, wanted, share * (left // per_line), stresses=ends)
         return ends if fewer * len(ends) < full * len(stresses) else ()
 
+    def seed_lines_per_batch(self, stresses: tuple[float, ...] = ()) -> int:
+        """Lines of new seeds (at the normal `stresses`, or all) one batch holds: as many
+        tests as MAX_REPLICATES_PER_BATCH lines at every stress."""
+        tests_per_line = self.evidence.problem.tests_per_line
+        return MAX_REPLICATES_PER_BATCH * tests_per_line // self.evidence.line_tests(
+            LineRequest("replicate", {}, 1, stresses))
+
     def replicates(self, fit: Model, wanted: dict[int, float],
                    stresses: tuple[float, ...] = ()) -> tuple[int, int]:
         """Lines of new seeds (at the normal `stresses`, or all) to measure at the best point
@@ -230,11 +237,9 @@ class Planner:
         needs.  A model with too few residual dof to judge its noise gets a batch anyway, and
         so does one whose repeats say the budget can buy it: the residuals then hold misfit
         that tests here shrink.  A batch holds at most MAX_REPLICATES_PER_BATCH lines' tests."""
-        evidence = self.evidence
-        per_line = (evidence.line_tests(LineRequest("replicate", {}, 1, stresses)) if stresses
-                    else evidence.problem.tests_per_line)
-        left = evidence.left
-        most = MAX_REPLICATES_PER_BATCH * evidence.problem.tests_per_line // per_line
+        per_line = self.evidence.line_tests(LineRequest("replicate", {}, 1, stresses))
+        left = self.evidence.left
+        most = self.seed_lines_per_batch(stresses)
         lines = self.lines_for_precision(fit, wanted, left // per_line, stresses=stresses)
         if lines * per_line > left and fit.dof < VERDICT_DOF and left >= per_line:
             lines = min(most, left // per_line)  # too few tests to judge

@@ -161,12 +161,8 @@ class _Line:
 
     def value(self, index: int, noise_sd: float) -> tuple[float, float]:
         """phi (index 0, deg) or c (1, Pa), with its standard error at the pooled noise."""
-        sxx = float(np.sum((self.sigma - self.sigma.mean()) ** 2))
-        slope_se = noise_sd / math.sqrt(sxx)
-        if index == 0:
-            return self.fit.phi_deg, phi_error_deg(self.fit.slope, slope_se)
-        n = len(self.sigma)
-        return self.fit.c_pa, noise_sd * math.sqrt(1.0 / n + self.sigma.mean() ** 2 / sxx)
+        estimate = (self.fit.phi_deg, self.fit.c_pa)[index]
+        return estimate, math.sqrt(self.covariance(noise_sd)[index, index])
 
     def covariance(self, noise_sd: float) -> np.ndarray:
         """Cov(phi_deg, c_pa) of the line at the pooled noise (phi by the delta method)."""
