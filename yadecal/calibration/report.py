@@ -159,12 +159,18 @@ def plot_report(final: FinalLines, outcome: Outcome, config: Config,
     _save(figure, path)
 
 
-def _pm(value: float, se: float, spec: str) -> str:
+def plus_minus(value: float, se: float, spec: str, z: float = 1.0, sign: str = "+/-") -> str:
+    """value sign z standard errors, or why there is no error to show (too few tests)."""
     if not math.isfinite(value):
         return "unknown"
     if not math.isfinite(se):
-        return f"{value:{spec}} (no standard error)"
-    return f"{value:{spec}} ± {Z95 * se:{spec}}"
+        return f"{value:{spec}} (no standard error: too few tests)"
+    return f"{value:{spec}} {sign} {z * se:{spec}}"
+
+
+def _pm(value: float, se: float, spec: str) -> str:
+    """The report's: a 95% half-width."""
+    return plus_minus(value, se, spec, Z95, "±")
 
 
 def psd_lines(particles) -> list[str]:

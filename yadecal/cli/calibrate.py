@@ -8,19 +8,10 @@ from pathlib import Path
 
 import click
 
-from yadecal.calibration.calibrator import CalibrationError, Outcome, Status
-from yadecal.calibration.journal import JournalMismatch
-from yadecal.calibration.plan import PlanError
+from yadecal.calibration.calibrator import Outcome, Status
+from yadecal.calibration.report import plus_minus
 from yadecal.calibration.run import problem_of, run_calibration, run_pilot, run_reach
-from yadecal.cli.common import (
-    InputError,
-    config_argument,
-    jobs_option,
-    out_option,
-    output_directory,
-    prepare_calibration,
-    run_on,
-)
+from yadecal.cli.common import calibration_session, config_argument, jobs_option, out_option
 from yadecal.config import astm_warning, density_friction_warning
 from yadecal.sim.store import write_json_atomic
 
@@ -56,34 +47,27 @@ def calibrate(config: Path, out: Path, jobs, plan: bool):
     4 budget (calibration.max_simulations) spent, 5 blocked by a bound, 6 (--plan) the
     target is out of reach of the parameter bounds; 1 error, 2 bad input.
     """
-    resolved, settings = prepare_calibration(config, jobs)
-    loaded = resolved.config
-    with output_directory(out), run_on(settings, str(config), loaded, out) as executor:
+    with calibration_session(config, jobs, out) as (resolved, executor):
+        loaded = resolved.config
         for warning in (astm_warning(loaded), density_friction_warning(loaded)):
             if warning:
                 click.echo(warning, err=True)
         for message in resolved.messages():
             _log(message)
         write_json_atomic(out / "target.json", resolved.to_json())
-        try:
-            if plan:
-                pilot = run_pilot(loaded, out, executor, executor.jobs, _log)
-                for line in pilot.describe(problem_of(loaded)):
-                    click.echo(line)
-                reach = run_reach(loaded, out, executor, pilot, _log, click.echo)
-                for line in reach.describe():
-                    click.echo(line)
-                for sentence in reach.unreachable:
-                    click.echo(Status.UNREACHABLE.format_message(detail=sentence))
-                if reach.unreachable:
-                    sys.exit(Status.UNREACHABLE.exit_code)
-                return
-            outcome, failures = run_calibration(loaded, out, executor, _log)
-        except (CalibrationError, PlanError) as err:
-            raise click.ClickException(str(err)) from None
-        except JournalMismatch as err:
-            journal = out / "journal.jsonl"
-            raise InputError(f"{err}; use another --out or delete {journal}") from None
+        if plan:
+            pilot = run_pilot(loaded, out, executor, executor.jobs, _log)
+            for line in pilot.describe(problem_of(loaded)):
+                click.echo(line)
+            reach = run_reach(loaded, out, executor, pilot, _log, click.echo)
+            for line in reach.describe():
+                click.echo(line)
+            for sentence in reach.unreachable:
+                click.echo(Status.UNREACHABLE.format_message(detail=sentence))
+            if reach.unreachable:
+                sys.exit(Status.UNREACHABLE.exit_code)
+            return
+        outcome, failures = run_calibration(loaded, out, executor, _log)
         _summary(outcome, out)
         if not problem_of(loaded).target.uncertainty.any():
             click.echo(TARGET_WITHOUT_ERRORS)
@@ -127,7 +111,7 @@ def _summary(outcome: Outcome, out: Path) -> None:
     for valley in outcome.identification.valleys:
         click.echo(f"  trade-off: {valley.describe()}")
     shown = ", ".join(
-        f"{m['name']} = {_plus_minus(m['value'], m['se'], '.2f' if m['unit'] == 'deg' else '.0f')}"
+        f"{m['name']} = {plus_minus(m['value'], m['se'], '.2f' if m['unit'] == 'deg' else '.0f')}"
         f" {m['unit']}" for m in outcome.macros
     )
     click.echo(f"{shown} at the calibrated point (local model), {outcome.n_simulations} shear "
@@ -135,11 +119,3 @@ def _summary(outcome: Outcome, out: Path) -> None:
     if outcome.caveat:
         click.echo(outcome.caveat)
     click.echo(f"results in {out}")
-
-
-def _plus_minus(value: float, se: float, spec: str) -> str:
-    if not math.isfinite(value):
-        return "unknown"
-    if not math.isfinite(se):
-        return f"{value:{spec}} (no standard error: too few tests)"
-    return f"{value:{spec}} +/- {se:{spec}}"

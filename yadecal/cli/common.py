@@ -14,7 +14,10 @@ from pathlib import Path
 
 import click
 
+from yadecal.calibration.calibrator import CalibrationError
+from yadecal.calibration.journal import JournalMismatch
 from yadecal.calibration.lab_target import ResolvedTarget, resolve_target
+from yadecal.calibration.plan import PlanError
 from yadecal.config import MAX_JOBS, MAX_SEED, Config, ConfigError, ExecutorSection, load_config
 from yadecal.errors import YadecalError
 from yadecal.sim.dask_executor import (
@@ -130,14 +133,25 @@ def read_calibration(path: Path) -> ResolvedTarget:
     return resolved
 
 
-def prepare_calibration(path: Path, jobs: int | None) -> tuple[ResolvedTarget, ExecutorSection]:
-    """The config of `calibrate` or `sensitivity` and its executor, checked before anything
-    is written: the target resolved, YADE found, the backend usable here."""
+@contextmanager
+def calibration_session(path: Path, jobs: int | None, out: Path
+                        ) -> Iterator[tuple[ResolvedTarget, Executor]]:
+    """The resolved config of `calibrate` or `sensitivity` and its executor on a locked
+    --out. Everything is checked before anything is written (the target resolved, YADE
+    found, the backend usable here); the calibration's own errors end the command in one
+    line (exit 1, or 2 for a journal of another config)."""
     resolved = read_calibration(path)
     settings = executor_settings(resolved.config.executor, jobs, str(path))
     check_engine(resolved.config)
     check_executor(settings, str(path))
-    return resolved, settings
+    with output_directory(out), run_on(settings, str(path), resolved.config, out) as executor:
+        try:
+            yield resolved, executor
+        except (CalibrationError, PlanError) as err:
+            raise click.ClickException(str(err)) from None
+        except JournalMismatch as err:
+            raise InputError(f"{err}; use another --out or delete {out / 'journal.jsonl'}"
+                             ) from None
 
 
 def check_normal_stress(config: Config, normal_stress: float | None) -> None:

@@ -7,19 +7,8 @@ from pathlib import Path
 
 import click
 
-from yadecal.calibration.calibrator import CalibrationError
-from yadecal.calibration.journal import JournalMismatch
-from yadecal.calibration.plan import PlanError
 from yadecal.calibration.run import bound_lines_cost, run_pilot, run_sensitivity
-from yadecal.cli.common import (
-    InputError,
-    config_argument,
-    jobs_option,
-    out_option,
-    output_directory,
-    prepare_calibration,
-    run_on,
-)
+from yadecal.cli.common import calibration_session, config_argument, jobs_option, out_option
 from yadecal.config import astm_warning
 
 
@@ -42,21 +31,14 @@ def sensitivity(config: Path, out: Path, jobs):
     calibration's: `yadecal calibrate --plan` or `calibrate` into the same DIR reuses them.
     Exit status: 0 done, 1 error, 2 bad input.
     """
-    resolved, settings = prepare_calibration(config, jobs)
-    loaded = resolved.config
-    with output_directory(out), run_on(settings, str(config), loaded, out) as executor:
+    with calibration_session(config, jobs, out) as (resolved, executor):
+        loaded = resolved.config
         warning = astm_warning(loaded)
         if warning:
             click.echo(warning, err=True)
-        try:
-            pilot = run_pilot(loaded, out, executor, executor.jobs, _log)
-            click.echo(f"sensitivity: {bound_lines_cost(loaded, pilot)}")
-            result = run_sensitivity(loaded, out, executor, _log)
-        except (CalibrationError, PlanError) as err:
-            raise click.ClickException(str(err)) from None
-        except JournalMismatch as err:
-            raise InputError(f"{err}; use another --out or delete {out / 'journal.jsonl'}"
-                             ) from None
+        pilot = run_pilot(loaded, out, executor, executor.jobs, _log)
+        click.echo(f"sensitivity: {bound_lines_cost(loaded, pilot)}")
+        result = run_sensitivity(loaded, out, executor, _log)
     for line in result.describe():
         click.echo(line)
     click.echo(f"results in {out}")
