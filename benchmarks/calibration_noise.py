@@ -27,7 +27,7 @@ import numpy as np
 
 from benchmarks.calibrators import parse_truth
 from yadecal.calibration.calibrator import Status, Target, calibrate
-from yadecal.line.estimate import LineEstimate
+from yadecal.estimate import LineEstimate
 from yadecal.sim.store import json_safe
 from yadecal.testing.noisy import (
     BOUNDS,

@@ -16,7 +16,7 @@ import json
 import math
 from pathlib import Path
 
-from yadecal.line.estimate import phi_error_deg
+from yadecal.estimate import phi_error_deg
 
 PHI_TOL_DEG = 1.0
 C_TOL_SHARE, C_TOL_FLOOR_PA = 0.15, 500.0

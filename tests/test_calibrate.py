@@ -30,7 +30,7 @@ from yadecal.calibration.journal import Journal
 from yadecal.calibration.plots import plot_convergence
 from yadecal.calibration.run import journal_fingerprint
 from yadecal.config import ConfigError, parse_config
-from yadecal.line.estimate import LineEstimate
+from yadecal.estimate import LineEstimate
 from yadecal.testing.analytic import (
     STRESSES,
     AnalyticShearDouble,

@@ -13,7 +13,7 @@ from yadecal.calibration.identification import identify
 from yadecal.calibration.model import fit_local_model
 from yadecal.calibration.moves import Planner
 from yadecal.calibration.problem import default_scale
-from yadecal.line.estimate import LineEstimate
+from yadecal.estimate import LineEstimate
 from yadecal.testing.noisy import STARTS, TRUTH, NoisyShearDouble, noisy_problem
 
 STRESSES = np.array([10e3, 20e3, 30e3, 40e3])

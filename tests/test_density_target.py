@@ -24,7 +24,7 @@ from yadecal.calibration.reach import BoundLine, estimate_reach
 from yadecal.calibration.run import measured_stages, problem_of
 from yadecal.calibration.sensitivity import study
 from yadecal.config import load_config
-from yadecal.line.estimate import LineEstimate
+from yadecal.estimate import LineEstimate
 from yadecal.schema import ConfigError
 
 CALIBRATION = """

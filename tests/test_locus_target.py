@@ -20,7 +20,7 @@ from yadecal.calibration.locus_model import LocusFit, fit_preshear_model, locus_
 from yadecal.calibration.model import fit_local_model
 from yadecal.calibration.plan import make_plan
 from yadecal.calibration.problem import LocusTarget, Parameter, Problem, Target
-from yadecal.line.estimate import LineEstimate
+from yadecal.estimate import LineEstimate
 from yadecal.line.yield_locus import mohr_evaluation
 from yadecal.testing.common import Line, noise_rng
 from yadecal.testing.noisy import STRESSES

@@ -8,7 +8,7 @@ import pytest
 from yadecal.calibration.evidence import Measurement
 from yadecal.calibration.problem import Parameter, Problem, Target
 from yadecal.calibration.reach import BoundLine, bound_points, estimate_reach
-from yadecal.line.estimate import LineEstimate
+from yadecal.estimate import LineEstimate
 
 STRESSES = (10e3, 20e3, 30e3)
 

@@ -17,7 +17,7 @@ from yadecal.calibration.calibrator import Parameter, Problem, Status, Target, c
 from yadecal.calibration.model import StackedFit, fit_local_model
 from yadecal.calibration.run import problem_of
 from yadecal.config import parse_config
-from yadecal.line.estimate import LineEstimate
+from yadecal.estimate import LineEstimate
 from yadecal.testing.common import Line, noise_rng
 from yadecal.testing.noisy import STRESSES
 

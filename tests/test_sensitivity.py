@@ -13,7 +13,7 @@ from yadecal.calibration.evidence import Measurement
 from yadecal.calibration.problem import Parameter, Problem, Target
 from yadecal.calibration.reach import BoundLine
 from yadecal.calibration.sensitivity import study
-from yadecal.line.estimate import LineEstimate
+from yadecal.estimate import LineEstimate
 
 STRESSES = (10e3, 20e3, 30e3, 40e3)
 PARAMETERS = (

@@ -28,7 +28,7 @@ from yadecal.calibration.locus_model import (
 )
 from yadecal.calibration.model import LOCALITY, LocalFit, StackedFit, fit_local_model
 from yadecal.calibration.problem import COHESION_PARAMETERS, STRENGTHS, Problem, point_key
-from yadecal.line.estimate import FLAT_KEYS, HasEstimate, LineEstimate
+from yadecal.estimate import FLAT_KEYS, HasEstimate, LineEstimate
 from yadecal.line.fitting import FitError, fit_failure_line
 from yadecal.sim.outcomes import TestStatus
 

@@ -17,7 +17,7 @@ from yadecal.calibration.evidence import Evidence
 from yadecal.calibration.identification import Identification, identify
 from yadecal.calibration.problem import PHI, C
 from yadecal.calibration.remedy import remedies
-from yadecal.line.estimate import HasEstimate, LineEstimate, inline_estimate
+from yadecal.estimate import HasEstimate, LineEstimate, inline_estimate
 
 
 class Status(enum.Enum):

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from yadecal.config import COHESION_PARAMETERS
-from yadecal.line.estimate import HasEstimate, LineEstimate
+from yadecal.estimate import HasEstimate, LineEstimate
 
 LOG_SCALED = COHESION_PARAMETERS | {"young"}  # parameters whose useful values span decades
 METHODS = ("staged", "joint")

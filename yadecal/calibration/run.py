@@ -32,7 +32,7 @@ from yadecal.calibration.reach import BoundLine, Reach, bound_points, estimate_r
 from yadecal.calibration.report import FinalLines, core_hours, plot_final_lines, write_summary
 from yadecal.calibration.sensitivity import Sensitivity, study
 from yadecal.config import Config, TargetSection, key_defaults
-from yadecal.line.estimate import HasEstimate, LineEstimate
+from yadecal.estimate import HasEstimate, LineEstimate
 from yadecal.line.failure_line import LineRun, design, fit_records, write_outputs
 from yadecal.sim.engine import find_engine
 from yadecal.sim.executors import Executor

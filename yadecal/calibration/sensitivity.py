@@ -27,7 +27,7 @@ from yadecal.calibration.locus_model import locus_gradient, locus_values
 from yadecal.calibration.model import sandwich
 from yadecal.calibration.problem import DENSITY, LOCUS_MACROS, Problem
 from yadecal.calibration.reach import BoundLine
-from yadecal.line.estimate import phi_error_deg
+from yadecal.estimate import phi_error_deg
 from yadecal.line.fitting import FitError, LineFit, fit_failure_line
 
 SIGNIFICANT = 2.0  # standard errors: an effect beyond this is measured

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from yadecal.line.estimate import HasEstimate, LineEstimate, inline_estimate
+from yadecal.estimate import HasEstimate, LineEstimate, inline_estimate
 from yadecal.sim.outcomes import TestStatus
 from yadecal.sim.store import json_safe
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from yadecal.line.estimate import HasEstimate, LineEstimate
+from yadecal.estimate import HasEstimate, LineEstimate
 from yadecal.line.fitting import fit_failure_line
 
 

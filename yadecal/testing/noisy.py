@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 from yadecal.calibration.problem import Parameter, Problem, Target, default_scale
-from yadecal.line.estimate import LineEstimate
+from yadecal.estimate import LineEstimate
 from yadecal.sim.outcomes import TestStatus
 from yadecal.testing.common import Line, noise_rng
 
