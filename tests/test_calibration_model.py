@@ -12,8 +12,8 @@ from yadecal.calibration.calibrator import Parameter, Problem, Status, Target, c
 from yadecal.calibration.identification import identify
 from yadecal.calibration.model import fit_local_model
 from yadecal.calibration.moves import Planner
-from yadecal.calibration.problem import default_scale
 from yadecal.estimate import LineEstimate
+from yadecal.parameter import default_scale
 from yadecal.testing.noisy import STARTS, TRUTH, NoisyShearDouble, noisy_problem
 
 STRESSES = np.array([10e3, 20e3, 30e3, 40e3])

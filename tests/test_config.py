@@ -8,17 +8,16 @@ import pytest
 
 from yadecal.calibration.lab_target import resolve_target
 from yadecal.config import (
-    COHESION_PARAMETERS,
     MATERIAL_PARAMETERS,
     Config,
     ConfigError,
-    ParameterRange,
     astm_warning,
     density_friction_warning,
     load_config,
     parse_config,
     printable,
 )
+from yadecal.parameter import COHESION_PARAMETERS, Parameter
 
 BAD_CONFIGS = sorted((Path(__file__).parent / "bad_configs").glob("*.toml"))
 
@@ -127,8 +126,8 @@ def test_full_config(full):
     assert full.calibration.method == "joint"
     assert full.calibration.max_simulations == 300
     assert full.calibration.parameters == (
-        ParameterRange("friction_deg", 25.0, 10.0, 40.0),
-        ParameterRange("cohesion", 0.0, 0.0, 5000.0),
+        Parameter("friction_deg", 25.0, 10.0, 40.0),
+        Parameter("cohesion", 0.0, 0.0, 5000.0, "log"),
     )
     assert full.executor.address == "tcp://scheduler:8786"
 

@@ -32,7 +32,8 @@ def every_field(cls, prefix):
 
 ALL_FIELDS = [item for name, cls in config._SECTIONS.items() for item in every_field(cls, name)]
 # Fields that are no TOML key: filled in by the reader, never written in a config.
-NOT_KEYS = {"particles.psd_source", "calibration.parameters.NAME.name"}
+NOT_KEYS = {"particles.psd_source", "calibration.parameters.NAME.name",
+            "calibration.parameters.NAME.domain", "calibration.parameters.NAME.auto"}
 
 
 def test_every_field_of_every_section_is_in_the_doc():

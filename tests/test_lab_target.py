@@ -315,9 +315,10 @@ def test_a_lab_sheet_is_the_locus_a_simulated_locus_of_the_same_points_would_giv
 def replace_calibration(config):
     from dataclasses import replace
 
-    from yadecal.config import CalibrationSection, ParameterRange
+    from yadecal.config import CalibrationSection
+    from yadecal.parameter import Parameter
     return replace(config, calibration=CalibrationSection(
-        parameters=(ParameterRange("friction_deg", 25, 10, 40),)))
+        parameters=(Parameter("friction_deg", 25, 10, 40),)))
 
 
 def test_a_cohesionless_sheet_targets_phi_e_only_and_is_free_flowing(tmp_path):

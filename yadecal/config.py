@@ -10,6 +10,7 @@ import math
 import os
 from dataclasses import MISSING, dataclass, fields, is_dataclass, replace
 
+from yadecal.parameter import AUTO, Parameter
 from yadecal.psd import SieveTable, TableError, read_sieve_csv
 from yadecal.scheduler_values import (
     WORKER_LIFETIME_SHARE,
@@ -54,12 +55,9 @@ class _ParameterTables:
 
     each = "NAME"  # the docs name each table's keys calibration.parameters.NAME.KEY
 
-    @property
-    def cls(self) -> type:
-        """The dataclass each table is read into (the docs list its keys)."""
-        return ParameterRange
+    cls = Parameter  # the dataclass each table is read into (the docs list its keys)
 
-    def __call__(self, value: object, key: str) -> tuple["ParameterRange", ...]:
+    def __call__(self, value: object, key: str) -> tuple[Parameter, ...]:
         if not isinstance(value, dict) or not value:
             raise _Invalid(key, f"expected {self.describe()}, got {_found(value)}")
         ranges = []
@@ -67,7 +65,8 @@ class _ParameterTables:
             if name not in MATERIAL_PARAMETERS:
                 hint = _suggest(name, MATERIAL_PARAMETERS)
                 raise _Invalid(f"{key}.{name}", f"not a calibratable material parameter{hint}")
-            ranges.append(_section(ParameterRange, table, f"{key}.{name}", name=name))
+            ranges.append(_section(Parameter, table, f"{key}.{name}", name=name,
+                                   scale=AUTO, domain=_MATERIAL_DOMAINS[name]))
         return tuple(ranges)
 
 
@@ -464,19 +463,6 @@ LOCUS_TARGET_KEYS = {  # yield-locus value: its target's value, tolerance and se
 }
 
 
-@dataclass(frozen=True)
-class ParameterRange:
-    name: str
-    start: float = _key(_FINITE, doc="the value the calibration starts from, within `min` and "
-                        "`max`")
-    min: float = _key(_FINITE, doc="lower bound, inside the `[material]` key's own limits")
-    max: float = _key(_FINITE, doc="upper bound, above `min` and inside the `[material]` key's "
-                      "own limits")
-    scale: str = _key(_Choice(("auto", "linear", "log")), "auto",
-                      doc='how the range is searched; `"auto"`: log for cohesion and stiffness '
-                          'ranges of two decades or more, else linear')
-
-
 @dataclass(frozen=True, kw_only=True)
 class CalibrationSection:
     method: str = _key(_Choice(("staged", "joint")), "staged",
@@ -494,7 +480,7 @@ class CalibrationSection:
             "(`rounds`). Measured on the noisy double in benchmarks/README.md (width 64: 0.31 "
             "x the rounds of width 8 at 1.23 x the tests; at width 32, 4 runs of 100 spent "
             "their budget in a loop of design lines for cohesion)")
-    parameters: tuple[ParameterRange, ...] = _key(
+    parameters: tuple[Parameter, ...] = _key(
         _ParameterTables(),
         doc="one table per `[material]` key to calibrate, NAME being the key (`cohesion` sets "
             "both cohesions); its keys below")
@@ -568,7 +554,6 @@ class ExecutorSection:
 _MATERIAL_DOMAINS = {f.name: f.metadata["check"] for f in fields(MaterialSection)}
 _MATERIAL_DOMAINS["cohesion"] = _MATERIAL_DOMAINS["normal_cohesion"]
 MATERIAL_PARAMETERS: tuple[str, ...] = tuple(_MATERIAL_DOMAINS)
-COHESION_PARAMETERS = frozenset({"normal_cohesion", "shear_cohesion", "cohesion"})
 
 
 @dataclass(frozen=True)
@@ -626,8 +611,7 @@ def _table(section) -> dict:
         if value is None or "check" not in f.metadata:  # not a key: particles.psd_source
             continue
         if f.name == "parameters":
-            value = {p.name: {"start": p.start, "min": p.min, "max": p.max, "scale": p.scale}
-                     for p in value}
+            value = {p.name: p.to_table() for p in value}
         elif is_dataclass(value):  # executor.jobqueue
             value = _table(value)
         elif isinstance(value, tuple):
@@ -667,22 +651,6 @@ def _check_calibration(config: Config) -> None:
             f"sets normal_cohesion and shear_cohesion together, so it cannot be calibrated "
             f"alongside '{clash[0]}'",
         )
-    for p in calibration.parameters:
-        key = f"calibration.parameters.{p.name}"
-        domain = _MATERIAL_DOMAINS[p.name]
-        for bound in ("min", "max"):
-            value = getattr(p, bound)
-            if not domain.contains(value):
-                raise _Invalid(
-                    f"{key}.{bound}",
-                    f"{value:g} is outside the domain of {p.name}, expected {domain.describe()}",
-                )
-        if not p.min < p.max:
-            raise _Invalid(key, f"inverted bounds: expected min < max, got {p.min:g} and {p.max:g}")
-        if not p.min <= p.start <= p.max:
-            raise _Invalid(
-                f"{key}.start", f"expected a number in [{p.min:g}, {p.max:g}], got {p.start:g}"
-            )
 
 
 LINE_TARGET_KEYS = ("phi_deg", "c_pa", "phi_tol_deg", "c_tol_pa")

@@ -40,8 +40,9 @@ class ConfigError(YadecalError):
         return printable(f"{self.source}: {self.key}: {self.message}")
 
 
-class Invalid(Exception):
-    """Raised by checks, which do not know the file; the file's reader adds it."""
+class Invalid(ValueError):
+    """Raised by checks, which do not know the file; the file's reader adds it. A bad value,
+    so a domain type built outside a file (a Parameter in a test) raises a ValueError too."""
 
     def __init__(self, key: str, message: str):
         super().__init__(key, message)

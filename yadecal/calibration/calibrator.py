@@ -56,16 +56,8 @@ from yadecal.calibration.moves import (
     show,
 )
 from yadecal.calibration.outcome import Outcome, Status, build_outcome
-from yadecal.calibration.problem import (
-    COHESION_PARAMETERS,
-    METHODS,
-    PHI,
-    C,
-    Parameter,
-    Problem,
-    Target,
-    default_scale,
-)
+from yadecal.calibration.problem import METHODS, PHI, C, Problem, Target
+from yadecal.parameter import COHESION_PARAMETERS, Parameter, default_scale
 
 __all__ = [
     "COHESION_PARAMETERS", "METHODS", "NOISE_SIGMAS", "PERTURBATION", "CalibrationError",

@@ -27,9 +27,10 @@ from yadecal.calibration.locus_model import (
     locus_values,
 )
 from yadecal.calibration.model import LOCALITY, LocalFit, StackedFit, fit_local_model
-from yadecal.calibration.problem import COHESION_PARAMETERS, STRENGTHS, Problem, point_key
+from yadecal.calibration.problem import STRENGTHS, Problem, point_key
 from yadecal.estimate import FLAT_KEYS, HasEstimate, LineEstimate
 from yadecal.line.fitting import FitError, fit_failure_line
+from yadecal.parameter import COHESION_PARAMETERS
 from yadecal.sim.outcomes import TestStatus
 
 REPLICATE = "replicate"  # journal key of a line measured with another block of seeds

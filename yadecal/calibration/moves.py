@@ -19,7 +19,8 @@ from scipy.optimize import lsq_linear
 from yadecal.calibration.diagnosis import NOISE_SIGMAS
 from yadecal.calibration.evidence import Evidence, LineRequest, Model
 from yadecal.calibration.model import LOCALITY
-from yadecal.calibration.problem import COHESION_PARAMETERS, PHI, C, Target, point_key
+from yadecal.calibration.problem import PHI, C, Target, point_key
+from yadecal.parameter import COHESION_PARAMETERS
 
 PERTURBATION = 0.15  # first perturbation in u, before the model has seen the parameter
 MAX_PERTURBATION = 0.5  # a larger one would no longer be local

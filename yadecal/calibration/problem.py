@@ -2,95 +2,24 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from yadecal.config import COHESION_PARAMETERS
 from yadecal.estimate import HasEstimate, LineEstimate
+from yadecal.parameter import COHESION_PARAMETERS, Parameter
 
-LOG_SCALED = COHESION_PARAMETERS | {"young"}  # parameters whose useful values span decades
 METHODS = ("staged", "joint")
-SCALES = ("linear", "log")
 STRENGTHS = ("peak", "residual")
 PHI, C = 0, 1  # indices of the first line's phi and c in a target's values (Target.names)
 # Values of a Jenike yield locus a target can name besides its line: their unit, and the stage
 # of a staged calibration that matches them (the friction group's "phi" or the bonds' "c").
 LOCUS_MACROS = {"sigma_c": ("Pa", "c"), "ffc": ("", "c"), "phi_e": ("deg", "phi")}
-LOG_FLOOR = 1e-3  # a lower bound of 0 is taken as this fraction of the upper one for the log
-LOG_DECADES = 2.0  # a parameter of LOG_SCALED is scaled by its log when its range spans these
-
-
-def default_scale(name: str, low: float, high: float) -> str:
-    """Log for cohesion and stiffness over two decades or more: a fixed step in u then is a
-    fixed factor, so a perturbation of a 1e6 Pa range does not jump 1.5e5 Pa straight to 0."""
-    if name not in LOG_SCALED or low < 0 or high <= 0:
-        return "linear"
-    floor = _log_floor(low, high)
-    return "log" if math.log10((high + floor) / (low + floor)) >= LOG_DECADES else "linear"
-
-
-def _log_floor(low: float, high: float) -> float:
-    return 0.0 if low > 0 else LOG_FLOOR * high
 
 
 def point_key(point: dict[str, float]) -> tuple:
     """A parameter point as a dict key, whatever the order of its names."""
     return tuple(sorted(point.items()))
-
-
-@dataclass(frozen=True)
-class Parameter:
-    """A calibrated micro-parameter; u in [0, 1] is its position in the range on its scale."""
-
-    name: str
-    start: float
-    min: float
-    max: float
-    scale: str = "linear"
-
-    def __post_init__(self):
-        if not self.min < self.max:
-            raise ValueError(f"{self.name}: min {self.min} must be below max {self.max}")
-        if not self.min <= self.start <= self.max:
-            raise ValueError(f"{self.name}: start {self.start} is outside [{self.min}, {self.max}]")
-        if self.scale not in SCALES:
-            raise ValueError(f"{self.name}: scale must be one of {SCALES}, not {self.scale!r}")
-        if self.scale == "log" and (self.min < 0 or self.max <= 0):
-            raise ValueError(
-                f"{self.name}: a log scale needs min >= 0 and max > 0, not [{self.min}, "
-                f"{self.max}]; use the linear scale"
-            )
-
-    @property
-    def _floor(self) -> float:
-        return _log_floor(self.min, self.max)
-
-    def to_unit(self, value: float) -> float:
-        if self.scale == "linear":
-            return (value - self.min) / (self.max - self.min)
-        floor = self._floor
-        return math.log((value + floor) / (self.min + floor)) / math.log(
-            (self.max + floor) / (self.min + floor)
-        )
-
-    def from_unit(self, u: float) -> float:
-        """The value at u, clipped into the bounds (a float, for JSON and templates)."""
-        u = min(max(float(u), 0.0), 1.0)
-        if self.scale == "linear":
-            value = self.min + u * (self.max - self.min)
-        else:
-            floor = self._floor
-            value = (self.min + floor) * ((self.max + floor) / (self.min + floor)) ** u - floor
-        return float(min(max(value, self.min), self.max))
-
-    def per_unit(self, value: float) -> float:
-        """d(value)/du at value: turns a Jacobian or an interval from u into units."""
-        if self.scale == "linear":
-            return self.max - self.min
-        floor = self._floor
-        return (value + floor) * math.log((self.max + floor) / (self.min + floor))
 
 
 @dataclass(frozen=True)

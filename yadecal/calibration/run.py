@@ -16,11 +16,9 @@ from yadecal import __version__
 from yadecal.calibration.calibrator import (
     Measurement,
     Outcome,
-    Parameter,
     Problem,
     Target,
     calibrate,
-    default_scale,
     measure_lines,
 )
 from yadecal.calibration.card import write_card
@@ -119,11 +117,7 @@ def _line_estimate(target: TargetSection, prefix: str = "") -> LineEstimate:
 def problem_of(config: Config) -> Problem:
     target, calibration = config.target, config.calibration
     return Problem(
-        parameters=tuple(
-            Parameter(p.name, p.start, p.min, p.max,
-                      default_scale(p.name, p.min, p.max) if p.scale == "auto" else p.scale)
-            for p in calibration.parameters
-        ),
+        parameters=calibration.parameters,
         target=Target(
             _line_estimate(target), target.phi_tol_deg, target.c_tol_pa,
             residual=Target(_line_estimate(target, "residual_"), target.residual_phi_tol_deg,

@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import math
 
-from yadecal.calibration.problem import Parameter, Problem, Target, default_scale
+from yadecal.calibration.problem import Problem, Target
 from yadecal.estimate import LineEstimate
+from yadecal.parameter import Parameter, default_scale
 from yadecal.sim.outcomes import TestStatus
 from yadecal.testing.common import Line, noise_rng
 

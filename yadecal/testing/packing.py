@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import math
 
-from yadecal.calibration.problem import DensityTarget, Parameter, Problem, Target, default_scale
+from yadecal.calibration.problem import DensityTarget, Problem, Target
 from yadecal.estimate import LineEstimate
+from yadecal.parameter import Parameter, default_scale
 from yadecal.sim.outcomes import TestStatus
 from yadecal.testing.common import Line, noise_rng
 
