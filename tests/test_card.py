@@ -143,7 +143,7 @@ def test_report_md_shows_target_achieved_intervals_and_cost(calibrated):
     config, outcome, out = calibrated
     report = (out / "report.md").read_text()
     assert outcome.status.name in report
-    assert f"{config.target.phi_deg:.2f} ± {config.target.phi_tol_deg:.2f}" in report
+    assert f"{config.target.estimate.phi_deg:.2f} ± {config.target.phi_tol_deg:.2f}" in report
     assert f"{outcome.phi_deg:.2f} ± {1.96 * outcome.phi_se_deg:.2f}" in report
     for r in outcome.identification.parameters:
         assert f"| {r.name} | {r.value:.6g} | {r.low:.4g} .. {r.high:.4g} | {r.note} |" in report

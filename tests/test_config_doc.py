@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from yadecal import config, config_doc
-from yadecal.schema import Number, key
+from yadecal.schema import Number, group_keys, key
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 
@@ -22,6 +22,9 @@ def test_docs_config_md_is_the_generated_reference():
 def every_field(cls, prefix):
     """(dotted key, field) of every field of a section and of its sub-tables."""
     for spec in fields(cls):
+        if "group" in spec.metadata:  # its keys are the section's own, flat
+            yield from ((f"{prefix}.{name}", inner) for name, inner in group_keys(spec).items())
+            continue
         yield f"{prefix}.{spec.name}", spec
         check = spec.metadata.get("check")
         sub = getattr(check, "cls", None)

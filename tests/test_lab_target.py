@@ -75,17 +75,18 @@ def simulated_line(tau, strength="peak"):
 def test_a_lab_line_is_the_target_a_simulated_line_of_the_same_tests_would_give(tmp_path):
     resolved = resolve_target(load_config(lab_config(tmp_path, lab_rows())))
     target = resolved.config.target
-    for prefix, tau, strength in (("", PEAK, "peak"), ("residual_", RESIDUAL, "residual")):
+    for line, tau, strength in ((target.estimate, PEAK, "peak"),
+                                (target.residual, RESIDUAL, "residual")):
         fit = simulated_line(tau, strength)
-        assert getattr(target, f"{prefix}phi_deg") == pytest.approx(fit.phi_deg, rel=1e-12)
-        assert getattr(target, f"{prefix}c_pa") == pytest.approx(fit.c_pa, rel=1e-12)
-        assert getattr(target, f"{prefix}phi_se_deg") == pytest.approx(fit.phi_se_deg, rel=1e-12)
-        assert getattr(target, f"{prefix}c_se_pa") == pytest.approx(fit.c_se_pa, rel=1e-12)
+        assert line.phi_deg == pytest.approx(fit.phi_deg, rel=1e-12)
+        assert line.c_pa == pytest.approx(fit.c_pa, rel=1e-12)
+        assert line.phi_se_deg == pytest.approx(fit.phi_se_deg, rel=1e-12)
+        assert line.c_se_pa == pytest.approx(fit.c_se_pa, rel=1e-12)
         assert resolved.fits[strength].phi_ci_deg == pytest.approx(fit.phi_ci_deg, rel=1e-12)
-        cov = getattr(target, f"{prefix}phi_c_cov_deg_pa")
+        cov = line.phi_c_cov_deg_pa
         assert cov == pytest.approx(fit.estimate.phi_c_cov_deg_pa, rel=1e-12)
         assert cov < 0  # stresses all positive: a steeper line crosses the axis lower
-    assert target.lab_tests is None and target.has_residual()
+    assert target.lab_tests is None and target.residual is not None
     assert resolved.n_tests == SIGMA.size and resolved.n_samples == 3
 
 
@@ -125,15 +126,15 @@ def test_derived_tolerances_are_half_the_95_interval_with_a_floor_and_given_ones
     floored = resolve_target(load_config(lab_config(tmp_path, exact))).config.target
     assert floored.phi_tol_deg == PHI_TOL_FLOOR_DEG
     assert floored.c_tol_pa == pytest.approx(STRESS_TOL_FLOOR * np.mean(0.6 * SIGMA + 1000.0))
-    assert not floored.has_residual()
+    assert floored.residual is None
 
 
 def test_a_residual_strength_target_is_the_residual_column_s_line(tmp_path):
     resolved = resolve_target(load_config(lab_config(tmp_path, lab_rows(),
                                                      {"strength": "residual"})))
-    assert resolved.config.target.phi_deg == pytest.approx(simulated_line(
+    assert resolved.config.target.estimate.phi_deg == pytest.approx(simulated_line(
         RESIDUAL, "residual").phi_deg)
-    assert not resolved.config.target.has_residual() and list(resolved.fits) == ["residual"]
+    assert resolved.config.target.residual is None and list(resolved.fits) == ["residual"]
 
 
 def test_the_lab_s_covariance_reaches_the_parameter_intervals(tmp_path):
@@ -304,8 +305,8 @@ def test_a_lab_sheet_is_the_locus_a_simulated_locus_of_the_same_points_would_giv
     assert target.sigma_c_se_pa == pytest.approx(se["sigma_c_pa"], rel=1e-12)
     assert target.ffc_se == pytest.approx(se["ffc"], rel=1e-12)
     assert target.phi_e_se_deg == pytest.approx(se["phi_e_deg"], rel=1e-12)
-    assert target.phi_deg == pytest.approx(simulated.fit.phi_deg, rel=1e-12)
-    assert target.c_se_pa == pytest.approx(simulated.fit.c_se_pa, rel=1e-12)
+    assert target.estimate.phi_deg == pytest.approx(simulated.fit.phi_deg, rel=1e-12)
+    assert target.estimate.c_se_pa == pytest.approx(simulated.fit.c_se_pa, rel=1e-12)
     assert set(target.locus_keys()) == {"sigma_c", "ffc", "phi_e"}
     problem = problem_of(replace_calibration(resolved.config))
     assert [t.name for t in problem.target.locus] == ["sigma_c", "ffc", "phi_e"]

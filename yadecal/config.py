@@ -10,6 +10,7 @@ import math
 import os
 from dataclasses import MISSING, dataclass, fields, is_dataclass, replace
 
+from yadecal.estimate import LineEstimate
 from yadecal.parameter import AUTO, Parameter
 from yadecal.psd import SieveTable, TableError, read_sieve_csv
 from yadecal.scheduler_values import (
@@ -29,7 +30,10 @@ from yadecal.schema import NumberList as _NumberList
 from yadecal.schema import Table as _Table
 from yadecal.schema import Text as _Text
 from yadecal.schema import Texts as _Texts
+from yadecal.schema import flat_keys as _flat_keys
 from yadecal.schema import found as _found
+from yadecal.schema import group as _group
+from yadecal.schema import group_keys as _group_keys
 from yadecal.schema import key as _key
 from yadecal.schema import printable as printable  # the CLI's, re-exported
 from yadecal.schema import read_section as _section
@@ -343,11 +347,7 @@ class TargetSection:
     """Measured Mohr-Coulomb envelope the simulations must reproduce, within tolerances."""
 
     # Required unless they come from lab_tests or lab_yield_locus (calibration/lab_target.py).
-    phi_deg: float | None = _key(
-        _Number(0, 90, lo_open=True, hi_open=True), None, unit="deg",
-        default_doc=_UNLESS_LAB, doc="friction angle of the measured failure line")
-    c_pa: float | None = _key(_NON_NEGATIVE, None, unit="Pa", default_doc=_UNLESS_LAB,
-                              doc="cohesion of the measured failure line")
+    estimate: LineEstimate | None = _group(LineEstimate, required=_UNLESS_LAB)
     phi_tol_deg: float | None = _key(_POSITIVE, None, unit="deg", default_doc=_UNLESS_LAB,
                                      doc="tolerance of the calibration on `phi_deg`; derived "
                                          "from a lab file when left out")
@@ -367,38 +367,18 @@ class TargetSection:
             '`shear.procedure = "jenike"`); see [docs/lab-target.md](lab-target.md)')
     strength: str = _key(_Choice(("peak", "residual")), "peak",
                          doc="fit peak or residual strengths")
-    residual_phi_deg: float | None = _key(
-        _Number(0, 90, lo_open=True, hi_open=True), None, unit="deg",
-        doc="friction angle of a residual line to match as well as the peak line (all four "
-            '`residual_*` line keys, with `strength = "peak"`; refused with '
-            "`shear.stop_after_peak`): with its bonds broken it is set by friction, so it "
-            "identifies friction where the peak line trades it off against cohesion")
-    residual_c_pa: float | None = _key(_NON_NEGATIVE, None, unit="Pa",
-                                       doc="cohesion of the residual line (see "
-                                           "`residual_phi_deg`)")
-    residual_phi_tol_deg: float | None = _key(_POSITIVE, None, unit="deg",
-                                              doc="tolerance on `residual_phi_deg`")
+    residual: LineEstimate | None = _group(
+        LineEstimate, "residual_", required="none",
+        doc="of the residual line (see `residual_phi_tol_deg`)")
+    residual_phi_tol_deg: float | None = _key(
+        _POSITIVE, None, unit="deg",
+        doc="tolerance on `residual_phi_deg`, the friction angle of a residual line to match "
+            "as well as the peak line (both `residual_*` line keys and both tolerances, with "
+            '`strength = "peak"`; refused with `shear.stop_after_peak`): with its bonds broken '
+            "it is set by friction, so it identifies friction where the peak line trades it "
+            "off against cohesion")
     residual_c_tol_pa: float | None = _key(_POSITIVE, None, unit="Pa",
                                            doc="tolerance on `residual_c_pa`")
-    phi_se_deg: float = _key(
-        _NON_NEGATIVE, 0.0, unit="deg",
-        doc="standard error of the measured `phi_deg` (a lab's from its repeats; `yadecal "
-            "shear` prints a simulated line's): each parameter's interval then holds the "
-            "target's uncertainty too, not only that of the simulations")
-    c_se_pa: float = _key(_NON_NEGATIVE, 0.0, unit="Pa",
-                          doc="standard error of `c_pa` (as `phi_se_deg`)")
-    residual_phi_se_deg: float = _key(_NON_NEGATIVE, 0.0, unit="deg",
-                                      doc="standard error of `residual_phi_deg` (as "
-                                          "`phi_se_deg`)")
-    residual_c_se_pa: float = _key(_NON_NEGATIVE, 0.0, unit="Pa",
-                                   doc="standard error of `residual_c_pa` (as `phi_se_deg`)")
-    phi_c_cov_deg_pa: float = _key(
-        _FINITE, 0.0, unit="deg Pa",
-        doc="covariance of `phi_deg` and `c_pa` (a fitted line's are strongly "
-            "anticorrelated); at most `phi_se_deg` x `c_se_pa` in size")
-    residual_phi_c_cov_deg_pa: float = _key(
-        _FINITE, 0.0, unit="deg Pa",
-        doc="covariance of `residual_phi_deg` and `residual_c_pa` (as `phi_c_cov_deg_pa`)")
     sigma_c_pa: float | None = _key(
         _POSITIVE, None, unit="Pa",
         doc=f"{_LOCUS_ONLY}: the unconfined yield strength of the yield locus, to match "
@@ -440,9 +420,6 @@ class TargetSection:
         doc="the normal stress the density was measured at, within the range of "
             "`shear.normal_stresses`")
 
-    def has_residual(self) -> bool:
-        return self.residual_phi_deg is not None
-
     def density_stress(self, normal_stresses: tuple[float, ...]) -> float:
         """The normal stress the density target is read at."""
         given = self.bulk_density_normal_stress_pa
@@ -454,8 +431,6 @@ class TargetSection:
                 if getattr(self, keys[0]) is not None}
 
 
-RESIDUAL_TARGET_KEYS = ("residual_phi_deg", "residual_c_pa", "residual_phi_tol_deg",
-                        "residual_c_tol_pa")
 LOCUS_TARGET_KEYS = {  # yield-locus value: its target's value, tolerance and se keys
     "sigma_c": ("sigma_c_pa", "sigma_c_tol_pa", "sigma_c_se_pa"),
     "ffc": ("ffc", "ffc_tol", "ffc_se"),
@@ -586,7 +561,7 @@ class Config:
     def to_dict(self) -> dict:
         """The config as TOML-shaped plain data, which parse_config accepts back."""
         return {
-            f.name: _table(section)
+            f.name: section_table(section)
             for f in fields(self)
             if f.name != "source" and (section := getattr(self, f.name)) is not None
         }
@@ -597,23 +572,42 @@ def key_defaults() -> dict[str, object]:
     written before a key existed reads as if it had held the key at its default."""
     defaults = {}
     for name, section in _SECTIONS.items():
-        for f in fields(section):
-            if "check" in f.metadata and f.default is not MISSING and f.default is not None:
+        for key, f in _flat_keys(section).items():
+            if f.default is not MISSING and f.default is not None:
                 value = list(f.default) if isinstance(f.default, tuple) else f.default
-                defaults[f"{name}.{f.name}"] = value
+                defaults[f"{name}.{key}"] = value
     return defaults
 
 
-def _table(section) -> dict:
+def section_values(section) -> dict:
+    """Every key of a section with its value, None when unset, a group's flat under its
+    prefix (an absent group's at its keys' defaults): the layout calibration.json has."""
+    values = {}
+    for f in fields(section):
+        value = getattr(section, f.name)
+        if "group" in f.metadata:
+            values |= {name: getattr(value, inner.name) if value is not None else
+                       None if inner.default is MISSING else inner.default
+                       for name, inner in _group_keys(f).items()}
+        elif "check" in f.metadata:
+            values[f.name] = value
+    return values
+
+
+def section_table(section) -> dict:
+    """A section as its TOML table: the keys set, a group's flat under its prefix."""
     table = {}
     for f in fields(section):
         value = getattr(section, f.name)
+        if value is not None and "group" in f.metadata:  # written flat: target.residual_*
+            prefix = f.metadata["prefix"]
+            table |= {prefix + name: item for name, item in section_table(value).items()}
         if value is None or "check" not in f.metadata:  # not a key: particles.psd_source
             continue
         if f.name == "parameters":
             value = {p.name: p.to_table() for p in value}
         elif is_dataclass(value):  # executor.jobqueue
-            value = _table(value)
+            value = section_table(value)
         elif isinstance(value, tuple):
             value = list(value)
         table[f.name] = value
@@ -653,7 +647,6 @@ def _check_calibration(config: Config) -> None:
         )
 
 
-LINE_TARGET_KEYS = ("phi_deg", "c_pa", "phi_tol_deg", "c_tol_pa")
 # What each lab file gives, so it is not typed in as well (0 is the default of the others).
 LAB_GIVES = {
     "lab_tests": ("phi_deg", "c_pa", "phi_se_deg", "c_se_pa", "phi_c_cov_deg_pa",
@@ -665,31 +658,39 @@ LAB_GIVES = {
 }
 
 
-def _check_target_source(config: Config) -> None:
-    """The line's values are typed in or come from one lab file, never both."""
-    target = config.target
-    labs = [name for name in LAB_GIVES if getattr(target, name) is not None]
+def _check_lab_keys(table: object) -> None:
+    """One lab file at most, and none of what it gives typed in as well: checked on the
+    table as written, before its line keys are read (a line comes whole or not at all)."""
+    if not isinstance(table, dict):
+        return
+    labs = [name for name in LAB_GIVES if name in table]
     if len(labs) == 2:
         raise _Invalid("target.lab_yield_locus", "the peak line comes from target.lab_tests "
                        "or from the yield locus of a Jenike sheet, not both: give one")
-    if not labs:
-        for name in LINE_TARGET_KEYS:
-            if getattr(target, name) is None:
-                check = _TARGET_CHECKS[name]
-                raise _Invalid(f"target.{name}", f"missing required key; expected "
-                               f"{check.describe()} (or give target.lab_tests)")
-        for line in ("", "residual_"):
-            errors = getattr(target, f"{line}phi_se_deg") * getattr(target, f"{line}c_se_pa")
-            if abs(getattr(target, f"{line}phi_c_cov_deg_pa")) > errors:
-                raise _Invalid(f"target.{line}phi_c_cov_deg_pa", f"expected at most "
-                               f"{line}phi_se_deg x {line}c_se_pa in size (a correlation "
-                               "within [-1, 1])")
-        return
-    typed = next((key for key in LAB_GIVES[labs[0]] if getattr(target, key) not in (None, 0)),
-                 None)
+    typed = next((key for lab in labs for key in LAB_GIVES[lab]
+                  if table.get(key) not in (None, 0)), None)
     if typed is not None:
         raise _Invalid(f"target.{typed}", f"comes from target.{labs[0]}, the lab file: "
                        "remove it (or remove the lab file and type the target in)")
+
+
+def _check_target_source(config: Config) -> None:
+    """The line's values are typed in or come from one lab file."""
+    target = config.target
+    labs = [name for name in LAB_GIVES if getattr(target, name) is not None]
+    if not labs:
+        for name, value in (("phi_deg", target.estimate), ("phi_tol_deg", target.phi_tol_deg),
+                            ("c_tol_pa", target.c_tol_pa)):
+            if value is None:
+                check = _TARGET_CHECKS[name]
+                raise _Invalid(f"target.{name}", f"missing required key; expected "
+                               f"{check.describe()} (or give target.lab_tests)")
+        for prefix, line in (("", target.estimate), ("residual_", target.residual)):
+            if line is not None and abs(line.phi_c_cov_deg_pa) > line.phi_se_deg * line.c_se_pa:
+                raise _Invalid(f"target.{prefix}phi_c_cov_deg_pa", f"expected at most "
+                               f"{prefix}phi_se_deg x {prefix}c_se_pa in size (a correlation "
+                               "within [-1, 1])")
+        return
     if labs == ["lab_yield_locus"] and config.shear.procedure != "jenike":
         raise _Invalid("target.lab_yield_locus", 'is a Jenike sheet, matched by the Jenike '
                        'procedure: set shear.procedure = "jenike" (with '
@@ -699,16 +700,18 @@ def _check_target_source(config: Config) -> None:
                        "set strength = 'peak' to match target.lab_yield_locus")
 
 
-_TARGET_CHECKS = {f.name: f.metadata["check"] for f in fields(TargetSection)}
+_TARGET_CHECKS = {name: f.metadata["check"] for name, f in _flat_keys(TargetSection).items()}
 
 
 def _check_residual_target(config: Config) -> None:
     target = config.target
-    given = [key for key in RESIDUAL_TARGET_KEYS if getattr(target, key) is not None]
-    if given and len(given) < len(RESIDUAL_TARGET_KEYS) and target.lab_tests is None:
-        missing = next(key for key in RESIDUAL_TARGET_KEYS if key not in given)
-        raise _Invalid(f"target.{missing}", f"missing: a residual target needs all of "
-                                            f"{', '.join(RESIDUAL_TARGET_KEYS)}")
+    parts = {"residual_phi_deg": target.residual, "residual_phi_tol_deg":
+             target.residual_phi_tol_deg, "residual_c_tol_pa": target.residual_c_tol_pa}
+    given = [key for key, value in parts.items() if value is not None]
+    if given and len(given) < len(parts) and target.lab_tests is None:
+        missing = next(key for key in parts if key not in given)
+        raise _Invalid(f"target.{missing}", "missing: a residual target needs all of "
+                       "residual_phi_deg, residual_c_pa, residual_phi_tol_deg, residual_c_tol_pa")
     if given and target.strength != "peak":
         raise _Invalid("target.strength", "the residual line is matched alongside the peak "
                        "line: set strength = 'peak' (or drop the residual_* keys)")
@@ -797,15 +800,15 @@ def _check_errors_have_values(table: object) -> None:
 def _check_target_consistency(target: TargetSection | None) -> None:
     """Values of one locus that no material can give together, even within the tolerances.
     (A target from a lab file is one fit of the lab's own points: nothing to contradict.)"""
-    if target is None or None in (target.phi_deg, target.c_pa, target.phi_tol_deg,
-                                  target.c_tol_pa):
+    if target is None or None in (target.estimate, target.phi_tol_deg, target.c_tol_pa):
         return
-    phi_low = target.phi_deg - target.phi_tol_deg
-    phi_high = target.phi_deg + target.phi_tol_deg
+    line = target.estimate
+    phi_low = line.phi_deg - target.phi_tol_deg
+    phi_high = line.phi_deg + target.phi_tol_deg
     if target.phi_e_deg is not None and target.phi_e_deg + target.phi_e_tol_deg < phi_low:
         raise _Invalid("target.phi_e_deg", f"{_show(target.phi_e_deg)} deg (+/- "
                        f"{_show(target.phi_e_tol_deg)}) is below target.phi_deg "
-                       f"({_show(target.phi_deg)} +/- {_show(target.phi_tol_deg)}), but the "
+                       f"({_show(line.phi_deg)} +/- {_show(target.phi_tol_deg)}), but the "
                        "effective angle through the origin is never below the locus's own "
                        "angle when c >= 0: check both values")
     if target.sigma_c_pa is None:
@@ -815,8 +818,8 @@ def _check_target_consistency(target: TargetSection | None) -> None:
     def unconfined(c: float, phi_deg: float) -> float:
         return 2.0 * c * math.tan(math.radians(45.0 + 0.5 * min(max(phi_deg, 0.0), 89.0)))
 
-    lowest = unconfined(max(target.c_pa - target.c_tol_pa, 0.0), phi_low)
-    highest = unconfined(target.c_pa + target.c_tol_pa, phi_high)
+    lowest = unconfined(max(line.c_pa - target.c_tol_pa, 0.0), phi_low)
+    highest = unconfined(line.c_pa + target.c_tol_pa, phi_high)
     wanted = (target.sigma_c_pa - target.sigma_c_tol_pa, target.sigma_c_pa + target.sigma_c_tol_pa)
     if wanted[1] < lowest or wanted[0] > highest:
         raise _Invalid("target.sigma_c_pa", f"{_show(target.sigma_c_pa)} Pa (+/- "
@@ -1150,6 +1153,8 @@ def parse_config(data: dict, source: str) -> Config:
         for name in data:
             if name not in _SECTIONS:
                 raise _Invalid(name, f"unknown section{_suggest(name, _SECTIONS)}")
+        _check_errors_have_values(data.get("target"))
+        _check_lab_keys(data.get("target"))
         sections = {}
         for name, cls in _SECTIONS.items():
             if name in data:
@@ -1158,7 +1163,6 @@ def parse_config(data: dict, source: str) -> Config:
                 raise _Invalid(name, f"missing required section [{name}]")
             else:
                 sections[name] = None if name in _ABSENT_IS_NONE else cls()
-        _check_errors_have_values(data.get("target"))
         sections["particles"] = _resolve_particles(sections["particles"], source)
         config = Config(source=source, **sections)
         if config.target is not None:

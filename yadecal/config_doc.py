@@ -19,7 +19,7 @@ from dataclasses import MISSING, Field, fields
 from pathlib import Path
 
 from yadecal import config
-from yadecal.schema import show
+from yadecal.schema import group_keys, show
 
 COMMAND = "python3 -m yadecal.config_doc --write"
 DOC_PATH = Path(__file__).resolve().parent.parent / "docs" / "config.md"
@@ -49,11 +49,6 @@ class UndocumentedKey(ValueError):
     """A key without a meaning: the reference would have a row saying nothing."""
 
 
-def keys(cls: type) -> list[Field]:
-    """The fields of `cls` that are TOML keys (those with a check), in declaration order."""
-    return [spec for spec in fields(cls) if "check" in spec.metadata]
-
-
 def literal(value: object) -> str:
     """A default as it would be written in TOML."""
     if isinstance(value, bool):
@@ -65,13 +60,14 @@ def literal(value: object) -> str:
     return f"`{show(value)}`"
 
 
-def default_text(spec: Field) -> str:
+def default_text(spec: Field, group: Field | None = None) -> str:
     """The default column: the key's own words for a derived default, "required" without a
-    default, "none" for an optional key left unset, else the literal."""
+    default (or its group's words for when), "none" for an optional key left unset, else the
+    literal."""
     if spec.metadata.get("default_doc"):
         return spec.metadata["default_doc"]
     if spec.default is MISSING:
-        return "required"
+        return (group and group.metadata.get("required")) or "required"
     if spec.default is None:
         return "none"
     return literal(spec.default)
@@ -82,13 +78,16 @@ def cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
-def row(name: str, spec: Field) -> str:
-    """One key's row; refuses a key without a meaning."""
+def row(name: str, spec: Field, group: Field | None = None) -> str:
+    """One key's row (a key of a group says the group's meaning first); refuses a key
+    without a meaning."""
     meaning = spec.metadata.get("doc")
     if not meaning:
         raise UndocumentedKey(f"{name}: no doc= in its key(): say what the key means "
                               "(and its unit=) in yadecal/config.py, then run " + COMMAND)
-    columns = (f"`{name}`", default_text(spec), spec.metadata.get("unit") or "",
+    if group is not None and group.metadata.get("doc"):
+        meaning = f"{meaning}; {group.metadata['doc']}"
+    columns = (f"`{name}`", default_text(spec, group), spec.metadata.get("unit") or "",
                spec.metadata["check"].describe(), meaning)
     return "| " + " | ".join(cell(column) for column in columns) + " |"
 
@@ -108,7 +107,12 @@ def tables(cls: type, prefix: str, title: str, level: int = 2) -> list[str]:
     """The heading and table of one section, followed by those of its sub-tables."""
     lines = [f"{'#' * level} `[{prefix}]`{title}", "", TABLE_HEAD]
     below = []
-    for spec in keys(cls):
+    for spec in fields(cls):
+        if "group" in spec.metadata:
+            lines += [row(f"{prefix}.{name}", inner, spec)
+                      for name, inner in group_keys(spec).items()]
+        if "check" not in spec.metadata:
+            continue
         name = f"{prefix}.{spec.name}"
         lines.append(row(name, spec))
         sub = nested(spec, prefix)

@@ -1,4 +1,5 @@
-"""A failure line's phi and c with their uncertainty: one type for every place that has one."""
+"""A failure line's phi and c with their uncertainty: one type for every place that has one,
+the target's TOML keys included (schema.key: a target line is read straight into it)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from yadecal.schema import Number, key
 
 FLAT_KEYS = ("phi_deg", "c_pa", "phi_se_deg", "c_se_pa")  # an estimate's keys in the JSON files
 
@@ -19,11 +22,20 @@ class LineEstimate:
     instead of copying four numbers field by field.
     """
 
-    phi_deg: float
-    c_pa: float
-    phi_se_deg: float
-    c_se_pa: float
-    phi_c_cov_deg_pa: float = 0.0
+    phi_deg: float = key(Number(0, 90, lo_open=True, hi_open=True), unit="deg",
+                         doc="friction angle of the measured failure line")
+    c_pa: float = key(Number(0), unit="Pa", doc="cohesion of the measured failure line")
+    phi_se_deg: float = key(
+        Number(0), 0.0, unit="deg",
+        doc="standard error of the measured `phi_deg` (a lab's from its repeats; `yadecal "
+            "shear` prints a simulated line's): each parameter's interval then holds the "
+            "target's uncertainty too, not only that of the simulations")
+    c_se_pa: float = key(Number(0), 0.0, unit="Pa", doc="standard error of `c_pa` (as "
+                         "`phi_se_deg`)")
+    phi_c_cov_deg_pa: float = key(
+        Number(), 0.0, unit="deg Pa",
+        doc="covariance of `phi_deg` and `c_pa` (a fitted line's are strongly "
+            "anticorrelated); at most `phi_se_deg` x `c_se_pa` in size")
 
     @classmethod
     def of_slope(cls, slope: float, c_pa: float, slope_se: float, c_se_pa: float,
@@ -76,6 +88,6 @@ class HasEstimate:
 def inline_estimate(record: dict) -> dict:
     """An asdict() record with its "estimate" as flat keys in its place: the files' layout."""
     flat: dict = {}
-    for key, value in record.items():
-        flat |= {k: value[k] for k in FLAT_KEYS} if key == "estimate" else {key: value}
+    for name, value in record.items():
+        flat |= {k: value[k] for k in FLAT_KEYS} if name == "estimate" else {name: value}
     return flat

@@ -270,19 +270,54 @@ def key(check, default=MISSING, *, doc: str | None = None, unit: str | None = No
     return field(default=default, metadata=metadata)
 
 
-def read_section(cls, table: object, key: str, **fixed):
-    """Build the dataclass `cls` from a TOML table, checking each key against its field;
-    `fixed` gives the fields that are not TOML keys."""
+def group(cls, prefix: str = "", *, doc: str | None = None, required: str | None = None):
+    """Declare a field holding the dataclass `cls`, read from the keys of the same table
+    named `prefix` + each of its keys: the TOML stays flat while the code gets one type
+    (target.residual_phi_deg is the residual LineEstimate's phi_deg). None when none of them
+    is given. `doc` says what the group is and `required` when its required keys are, for
+    the reference (yadecal.config_doc)."""
+    return field(default=None, metadata={"group": cls, "prefix": prefix, "doc": doc,
+                                         "required": required})
+
+
+def group_keys(spec) -> dict[str, object]:
+    """A group field's flat key names, each with its field in the group's dataclass."""
+    prefix = spec.metadata["prefix"]
+    return {prefix + f.name: f for f in fields(spec.metadata["group"]) if "check" in f.metadata}
+
+
+def flat_keys(cls) -> dict[str, object]:
+    """Every TOML key of `cls` with its field, a group's keys in its place."""
+    flat: dict[str, object] = {}
+    for f in fields(cls):
+        if "group" in f.metadata:
+            flat |= group_keys(f)
+        elif "check" in f.metadata:
+            flat[f.name] = f
+    return flat
+
+
+def read_section(cls, table: object, key: str, prefix: str = "", **fixed):
+    """Build the dataclass `cls` from a TOML table, checking each key against its field (its
+    name in the table `prefix` + the field's); `fixed` gives the fields that are not TOML
+    keys (or a default other than the field's)."""
     if not isinstance(table, dict):
         raise Invalid(key, f"expected a table, got {found(table)}")
-    specs = {f.name: f for f in fields(cls) if "check" in f.metadata}
-    refuse_unknown(table, key, specs)
+    refuse_unknown(table, key, [prefix + name for name in flat_keys(cls)])
     values = dict(fixed)
-    for name, spec in specs.items():
-        check = spec.metadata["check"]
+    for spec in fields(cls):
+        if "group" in spec.metadata:
+            inner = {name: table[name] for name in group_keys(spec) if name in table}
+            if inner:
+                values[spec.name] = read_section(spec.metadata["group"], inner, key,
+                                                 spec.metadata["prefix"])
+            continue
+        if "check" not in spec.metadata:
+            continue
+        check, name = spec.metadata["check"], prefix + spec.name
         if name in table:
-            values[name] = check(table[name], f"{key}.{name}")
-        elif spec.default is MISSING:
+            values[spec.name] = check(table[name], f"{key}.{name}")
+        elif spec.default is MISSING and spec.name not in fixed:
             raise Invalid(f"{key}.{name}", f"missing required key; expected {check.describe()}")
     return cls(**values)
 

@@ -17,12 +17,19 @@ import math
 import re
 import stat
 import statistics
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from scipy import stats
 
-from yadecal.config import DENSEST_PACKING, LOCUS_TARGET_KEYS, MAX_TESTS, Config, TargetSection
+from yadecal.config import (
+    DENSEST_PACKING,
+    LOCUS_TARGET_KEYS,
+    MAX_TESTS,
+    Config,
+    TargetSection,
+    section_table,
+)
 from yadecal.line.fitting import CONFIDENCE, FitError, LineFit, fit_failure_line
 from yadecal.line.yield_locus import SeedLocus, YieldLocus, evaluate_yield_locus
 from yadecal.schema import Invalid, did_you_mean, reading, show
@@ -81,7 +88,7 @@ class ResolvedTarget:
                          f"{target.bulk_density_se_kg_m3:.1f} kg/m3, the mean of "
                          f"{self.density_samples} tests")
         tolerances = {"phi_tol_deg": "deg", "c_tol_pa": "Pa"}
-        if target.has_residual():
+        if target.residual is not None:
             tolerances |= {"residual_phi_tol_deg": "deg", "residual_c_tol_pa": "Pa"}
         if target.bulk_density_kg_m3 is not None:
             tolerances["bulk_density_tol_kg_m3"] = "kg/m3"
@@ -116,16 +123,15 @@ class ResolvedTarget:
 
 
 def _as_used(target: TargetSection) -> dict:
-    """The target's keys that take part: no lab keys, no errors of values not matched."""
+    """The target's keys that take part, flat as in the config: no lab keys, no errors of
+    values not matched."""
+    table = section_table(target)
     unused = {"lab_tests", "lab_yield_locus"}
-    if not target.has_residual():
-        unused |= {key for key in asdict(target) if key.startswith("residual_")}
     unused |= {se for value, _, se in LOCUS_TARGET_KEYS.values()
                if getattr(target, value) is None}
     if target.bulk_density_kg_m3 is None:
-        unused |= {key for key in asdict(target) if key.startswith("bulk_density_")}
-    return {key: value for key, value in asdict(target).items()
-            if value is not None and key not in unused}
+        unused |= {key for key in table if key.startswith("bulk_density_")}
+    return {key: value for key, value in table.items() if key not in unused}
 
 
 def describe_fit(fit: LineFit) -> str:
@@ -310,7 +316,7 @@ def _from_lab_tests(config: Config) -> ResolvedTarget:
     mean_tau = sum(peak) / len(peak)
     values, derived = _line_values("", primary, target, mean_tau)
     if residual_fit is not None:
-        more, more_derived = _line_values("residual_", residual_fit, target, mean_tau)
+        more, more_derived = _line_values("residual", residual_fit, target, mean_tau)
         values |= more
         derived += more_derived
     density_values, density_derived, at_stress = _density_values(config, sheet, densities)
@@ -401,10 +407,12 @@ def _fit(sheet: _Sheet, strength: str, sigma: list[float], tau: list[float]) -> 
     return fit
 
 
-def _line_values(prefix: str, fit: LineFit, target: TargetSection,
-                 mean_tau: float) -> tuple[dict[str, float], tuple[str, ...]]:
-    """A line's target keys from its fit; the tolerances left out derived from it."""
-    values = {prefix + key: value for key, value in asdict(fit.estimate).items()}
+def _line_values(line: str, fit: LineFit, target: TargetSection,
+                 mean_tau: float) -> tuple[dict[str, object], tuple[str, ...]]:
+    """A line of the target (the peak's, or "residual") from its fit; the tolerances left out
+    derived from it."""
+    values: dict[str, object] = {line or "estimate": fit.estimate}
+    prefix = f"{line}_" if line else ""
     derived = []
     rules = {
         f"{prefix}phi_tol_deg": max(half_width(fit.phi_ci_deg), PHI_TOL_FLOOR_DEG),

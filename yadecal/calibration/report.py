@@ -105,12 +105,13 @@ def draw_final_lines(ax, final: FinalLines, outcome: Outcome, config: Config) ->
                 label=f"local model ({outcome.model['n_tests']} tests): φ = {outcome.phi_deg:.1f}°"
                 f" ± {outcome.phi_se_deg:.1f}, c = {outcome.c_pa:.0f} ± {outcome.c_se_pa:.0f} Pa")
         ax.fill_between(sigma * KPA, low * KPA, high * KPA, color="tab:red", alpha=0.15)
-    low, high = _target_band(target.phi_deg, target.c_pa, target.phi_tol_deg, target.c_tol_pa,
+    line = target.estimate
+    low, high = _target_band(line.phi_deg, line.c_pa, target.phi_tol_deg, target.c_tol_pa,
                              sigma)
-    ax.plot(sigma * KPA, (np.tan(np.radians(target.phi_deg)) * sigma + target.c_pa) * KPA,
+    ax.plot(sigma * KPA, (np.tan(np.radians(line.phi_deg)) * sigma + line.c_pa) * KPA,
             color="tab:green", linestyle=":",
-            label=f"target ± tolerance: φ = {target.phi_deg:.1f}° ± {target.phi_tol_deg:g}, "
-            f"c = {target.c_pa:.0f} ± {target.c_tol_pa:.0f} Pa")
+            label=f"target ± tolerance: φ = {line.phi_deg:.1f}° ± {target.phi_tol_deg:g}, "
+            f"c = {line.c_pa:.0f} ± {target.c_tol_pa:.0f} Pa")
     ax.fill_between(sigma * KPA, low * KPA, high * KPA, color="tab:green", alpha=0.12)
     ax.set_xlabel("normal stress σ [kPa]")
     ax.set_ylabel(f"{strength} shear stress τ [kPa]")

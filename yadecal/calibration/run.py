@@ -29,7 +29,7 @@ from yadecal.calibration.problem import DensityTarget, LocusTarget, point_key
 from yadecal.calibration.reach import BoundLine, Reach, bound_points, estimate_reach
 from yadecal.calibration.report import FinalLines, core_hours, plot_final_lines, write_summary
 from yadecal.calibration.sensitivity import Sensitivity, study
-from yadecal.config import Config, TargetSection, key_defaults
+from yadecal.config import Config, key_defaults, section_values
 from yadecal.estimate import HasEstimate, LineEstimate
 from yadecal.line.failure_line import LineRun, design, fit_records, write_outputs
 from yadecal.sim.engine import find_engine
@@ -108,20 +108,14 @@ def journal_fingerprint(config: Config, yade_version: str) -> dict[str, object]:
     return kept | {"yade.version": yade_version, "yadecal.version": __version__}
 
 
-def _line_estimate(target: TargetSection, prefix: str = "") -> LineEstimate:
-    """A line of [target] (its keys with `prefix`): they are named as LineEstimate's fields."""
-    return LineEstimate(*(getattr(target, prefix + f.name) for f in dataclasses.fields(
-        LineEstimate)))
-
-
 def problem_of(config: Config) -> Problem:
     target, calibration = config.target, config.calibration
     return Problem(
         parameters=calibration.parameters,
         target=Target(
-            _line_estimate(target), target.phi_tol_deg, target.c_tol_pa,
-            residual=Target(_line_estimate(target, "residual_"), target.residual_phi_tol_deg,
-                            target.residual_c_tol_pa) if target.has_residual() else None,
+            target.estimate, target.phi_tol_deg, target.c_tol_pa,
+            residual=Target(target.residual, target.residual_phi_tol_deg,
+                            target.residual_c_tol_pa) if target.residual is not None else None,
             locus=tuple(
                 LocusTarget(name, *(getattr(target, key) for key in keys))
                 for name, keys in target.locus_keys().items()
@@ -334,7 +328,7 @@ def write_report(config: Config, outcome: Outcome, evaluator: YadeEvaluator, out
     ]
     hours = core_hours(evaluator.store, config.yade.threads)
     report["core_hours"] = hours
-    report["target"] = dataclasses.asdict(config.target)
+    report["target"] = section_values(config.target)
     report["particles.size_scale"] = config.particles.size_scale
     write_json_atomic(out / "calibration.json", json_safe(report))
     rows = [

@@ -27,6 +27,7 @@ from yadecal.calibration.locus_model import locus_gradient, locus_values
 from yadecal.calibration.model import sandwich
 from yadecal.calibration.problem import DENSITY, LOCUS_MACROS, Problem
 from yadecal.calibration.reach import BoundLine
+from yadecal.config import LOCUS_TARGET_KEYS
 from yadecal.estimate import phi_error_deg
 from yadecal.line.fitting import FitError, LineFit, fit_failure_line
 
@@ -35,7 +36,7 @@ TRADE_OFF_COSINE = 0.95  # effects this parallel (in standard errors) cannot be 
 VALUES = {"peak": ("phi_deg", "c_pa"), "residual": ("residual_phi_deg", "residual_c_pa")}
 DENSITY_VALUE = "bulk_density_kg_m3"
 # The Jenike locus values: their [target] key and unit, by their name in the Target.
-LOCUS_VALUES = {"sigma_c": ("sigma_c_pa", "Pa"), "ffc": ("ffc", ""), "phi_e": ("phi_e_deg", "deg")}
+LOCUS_VALUES = {name: (keys[0], LOCUS_MACROS[name][0]) for name, keys in LOCUS_TARGET_KEYS.items()}
 VALUE_GROUPS = {"phi_deg": "phi", "residual_phi_deg": "phi", DENSITY_VALUE: "phi",
                 "c_pa": "c", "residual_c_pa": "c"} | {
     key: LOCUS_MACROS[name][1] for name, (key, _) in LOCUS_VALUES.items()

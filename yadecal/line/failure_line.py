@@ -137,7 +137,8 @@ def write_outputs(line: LineRun, config: Config, out: Path) -> None:
     summary |= densities_by_stress(line.records)
     write_json_atomic(out / "failure_line.json", summary)
     if line.fits:
-        target = (config.target.phi_deg, config.target.c_pa) if config.target else None
+        given = config.target.estimate if config.target else None  # None: from a lab file
+        target = (given.phi_deg, given.c_pa) if given else None
         plot_failure_line(table, line.fits, out / "failure_line.png", target=target)
     logs = line.logs()
     if logs:
