@@ -746,7 +746,7 @@ DENSEST_PACKING = 0.74  # solid fraction of spheres in the densest (fcc) packing
 
 
 def _check_density_target(config: Config) -> None:
-    target, shear = config.target, config.shear
+    target = config.target
     given = [getattr(target, key) is not None
              for key in ("bulk_density_kg_m3", "bulk_density_tol_kg_m3")]
     if given == [True, False]:
@@ -757,24 +757,34 @@ def _check_density_target(config: Config) -> None:
             target.bulk_density_normal_stress_pa is not None and not given[0])):
         raise _Invalid("target.bulk_density_kg_m3", "missing: the other bulk_density_* keys "
                        "describe it, so set it too (or remove them)")
-    if not given[0]:
-        return
-    densest = DENSEST_PACKING * config.particles.density
-    if target.bulk_density_kg_m3 >= densest:
-        raise _Invalid("target.bulk_density_kg_m3", f"{_show(target.bulk_density_kg_m3)} "
-                       f"kg/m3 is above the densest packing of spheres of particles.density "
-                       f"({DENSEST_PACKING:g} x {_show(config.particles.density)} = "
-                       f"{densest:.4g} kg/m3): check both densities")
+    if given[0] and (refused := density_refusal(
+            target.bulk_density_kg_m3, target.bulk_density_normal_stress_pa, config)):
+        raise _Invalid(f"target.{refused[0]}", refused[1])
+
+
+def density_refusal(value: float, stress: float | None, config: Config
+                    ) -> tuple[str, str] | None:
+    """Why a bulk density of `value` kg/m3 at `stress` Pa cannot be matched, as the [target]
+    key it concerns and the reason, or None: the one check of a typed density and of each
+    of a lab file's (whose reader names its row instead, calibration/lab_target.py)."""
+    shear, solid = config.shear, config.particles.density
+    densest = DENSEST_PACKING * solid
+    if value >= densest:
+        return "bulk_density_kg_m3", (
+            f"{_show(value)} kg/m3 is above the densest packing of spheres of "
+            f"particles.density ({DENSEST_PACKING:g} x {_show(solid)} = {densest:.4g} kg/m3): "
+            "check both densities")
     if shear.procedure == "jenike":
-        raise _Invalid("target.bulk_density_kg_m3", "the Jenike procedure consolidates at "
-                       "the pre-shear stress, not at each test's: match the density with "
-                       'shear.procedure = "direct", or remove the key')
-    stress = target.bulk_density_normal_stress_pa
+        return "bulk_density_kg_m3", (
+            "the Jenike procedure consolidates at the pre-shear stress, not at each test's: "
+            'match the density with shear.procedure = "direct", or remove the density')
     low, high = min(shear.normal_stresses), max(shear.normal_stresses)
     if stress is not None and not low <= stress <= high:
-        raise _Invalid("target.bulk_density_normal_stress_pa", f"{_show(stress)} Pa is outside "
-                       f"shear.normal_stresses ({_show(low)} to {_show(high)} Pa), where the "
-                       "tests measure the density: measure there, or add that normal stress")
+        return "bulk_density_normal_stress_pa", (
+            f"{_show(stress)} Pa is outside shear.normal_stresses ({_show(low)} to "
+            f"{_show(high)} Pa), where the tests measure the density: measure there, or add "
+            "that normal stress")
+    return None
 
 
 _SE_OF = {  # a standard error's key: the key of the value it is the error of

@@ -23,11 +23,11 @@ from pathlib import Path
 from scipy import stats
 
 from yadecal.config import (
-    DENSEST_PACKING,
     LOCUS_TARGET_KEYS,
     MAX_TESTS,
     Config,
     TargetSection,
+    density_refusal,
     section_table,
 )
 from yadecal.line.fitting import CONFIDENCE, FitError, LineFit, fit_failure_line
@@ -345,10 +345,6 @@ def _density_values(config: Config, sheet: _Sheet, densities: list[tuple[int, fl
     if target.bulk_density_kg_m3 is not None:
         raise Invalid("target.bulk_density_kg_m3", f"comes from the bulk_density_kg_m3 column "
                       f"of {sheet.path}, the lab file: remove it (or the column)")
-    if config.shear.procedure == "jenike":
-        raise sheet.refuse("a bulk density is matched with the direct procedure, which "
-                           "consolidates at each test's stress: remove the column or set "
-                           'shear.procedure = "direct"', column="bulk_density_kg_m3")
     stress = target.bulk_density_normal_stress_pa
     stress = min(normal for _, normal, _ in densities) if stress is None else stress
     at_stress = [(row, value) for row, normal, value in densities if normal == stress]
@@ -356,18 +352,9 @@ def _density_values(config: Config, sheet: _Sheet, densities: list[tuple[int, fl
         raise Invalid("target.bulk_density_normal_stress_pa", f"{show(stress)} Pa, but "
                       f"{sheet.path} has no bulk density at that normal stress: set it to one "
                       "its rows have")
-    low, high = min(config.shear.normal_stresses), max(config.shear.normal_stresses)
-    if not low <= stress <= high:
-        raise sheet.refuse(f"the bulk densities at {show(stress)} Pa are outside "
-                           f"shear.normal_stresses ({show(low)} to {show(high)} Pa), where "
-                           "the tests measure theirs: add that normal stress",
-                           column="bulk_density_kg_m3")
-    densest = DENSEST_PACKING * config.particles.density
     for row, value in at_stress:
-        if value >= densest:
-            raise sheet.refuse(f"{show(value)} kg/m3 is above the densest packing of spheres "
-                               f"of particles.density ({densest:.4g} kg/m3): check both "
-                               "densities", row, "bulk_density_kg_m3")
+        if refused := density_refusal(value, stress, config):
+            raise sheet.refuse(refused[1], row, "bulk_density_kg_m3")
     values = [value for _, value in at_stress]
     mean = sum(values) / len(values)
     se = statistics.stdev(values) / math.sqrt(len(values)) if len(values) > 1 else 0.0
