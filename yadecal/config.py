@@ -647,14 +647,13 @@ def _check_calibration(config: Config) -> None:
         )
 
 
-# What each lab file gives, so it is not typed in as well (0 is the default of the others).
+# What each lab file gives, so it is not typed in as well (0 is the default of the others):
+# a line's keys (its group's), and the yield locus's values with their errors.
+_LINES = {f.name: tuple(_group_keys(f)) for f in fields(TargetSection) if "group" in f.metadata}
 LAB_GIVES = {
-    "lab_tests": ("phi_deg", "c_pa", "phi_se_deg", "c_se_pa", "phi_c_cov_deg_pa",
-                  "residual_phi_deg", "residual_c_pa", "residual_phi_se_deg",
-                  "residual_c_se_pa", "residual_phi_c_cov_deg_pa"),
-    "lab_yield_locus": ("phi_deg", "c_pa", "phi_se_deg", "c_se_pa", "phi_c_cov_deg_pa",
-                        *(key for keys in LOCUS_TARGET_KEYS.values()
-                          for key in (keys[0], keys[2]))),
+    "lab_tests": _LINES["estimate"] + _LINES["residual"],
+    "lab_yield_locus": _LINES["estimate"] + tuple(
+        key for keys in LOCUS_TARGET_KEYS.values() for key in (keys[0], keys[2])),
 }
 
 
