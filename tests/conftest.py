@@ -16,6 +16,23 @@ ROOT = Path(__file__).resolve().parent.parent
 TINY = ROOT / "campaigns" / "tiny.toml"
 
 
+# Slowest first: with the suite spread over cores a file to a worker, the Slurm file and the
+# YADE files start at once, and the unit tests fill the cores at the end.
+_FIRST_MARKERS = ("slurm", "yade")
+
+
+def pytest_collection_modifyitems(items) -> None:
+    """Order whole files by their slowest marker (slurm, then yade, then none), keeping
+    each file's tests together and in order, so module fixtures are built once."""
+    rank: dict[str, int] = {}
+    for item in items:
+        marks = {mark.name for mark in item.iter_markers()}
+        mine = next((k for k, name in enumerate(_FIRST_MARKERS) if name in marks),
+                    len(_FIRST_MARKERS))
+        rank[item.nodeid.split("::")[0]] = min(rank.get(item.nodeid.split("::")[0], mine), mine)
+    items.sort(key=lambda item: rank[item.nodeid.split("::")[0]])
+
+
 def yadecal(*args, **kwargs) -> subprocess.CompletedProcess:
     """`python -m yadecal ARGS` as a user runs it, its output captured."""
     return subprocess.run([sys.executable, "-m", "yadecal", *map(str, args)],
