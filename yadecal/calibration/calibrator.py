@@ -7,7 +7,8 @@ parameters u near the best point (model); phi, c, the Jacobian and their
 uncertainties come from it.  Each iteration then decides, in this order:
 
 - converged when the model's (phi, c) at the best point are within tolerance, with standard
-  errors of at most half of it (else more seeds there; for c's precision at the two extreme
+  errors of at most half of it, or of half the target's own standard error where that is
+  larger (Target.precision; else more seeds there; for c's precision at the two extreme
   normal stresses only, when the model says that costs fewer tests and evaluate takes them);
 - a parameter the model does not see yet is perturbed toward the target; one whose effect it
   cannot tell from the noise gets the line that shrinks that uncertainty most (a larger
@@ -159,7 +160,7 @@ class _Run:
         settled = not (unmeasured or unresolved)
         noisy = within_noise(self.target, stage.rows, off, estimate, se)
         if noisy and settled:
-            wanted = {k: self.target.tolerance[k] / NOISE_SIGMAS for k in stage.rows if k in off}
+            wanted = {k: self.target.precision[k] for k in stage.rows if k in off}
             return _replicate(self, fit, wanted, noisy, self._predicted(fit, known, estimate))
         if not (unmeasured or unresolved or known):
             return self._finish(
@@ -195,7 +196,7 @@ class _Run:
             step = self._step(fit, known, estimate)
         if step is None:
             return []
-        wanted = {k: self.target.tolerance[k] / NOISE_SIGMAS for k in self.stage.rows}
+        wanted = {k: self.target.precision[k] for k in self.stage.rows}
         # what a decision there would send next: at most one batch of seeds, at the normal
         # stresses a replication would use
         stresses = self.planner.replication_stresses(fit, wanted)
@@ -206,11 +207,14 @@ class _Run:
         return lines[int(stepped):][:room]
 
     def _finish_or_sharpen(self, fit: Model, estimate, se) -> Outcome | None:
-        """Every value is within tolerance: converged if each is also known to within half
-        of it, else more seeds at the best point."""
+        """Every value is within tolerance: converged if each is also known to the target's
+        precision, else more seeds at the best point."""
         tolerance = self.target.tolerance
-        unsure = [k for k in range(len(estimate)) if not se[k] <= tolerance[k] / NOISE_SIGMAS]
+        precision = self.target.precision
+        unsure = [k for k in range(len(estimate)) if not se[k] <= precision[k]]
         if not unsure:
+            for sentence in _noise_bound(self.target, se):
+                self.log(sentence)
             return self._finish(
                 Status.CONVERGED, phi=estimate[PHI], c=estimate[C],
                 evaluations=len(self.evidence.history), simulations=self.evidence.spent,
@@ -221,7 +225,7 @@ class _Run:
             f"{tolerance[k] / se[k]:.2g} standard errors ({se[k]:.3g} {units[k]}) wide"
             for k in unsure
         )
-        return _replicate(self, fit, {k: tolerance[k] / NOISE_SIGMAS for k in unsure}, detail)
+        return _replicate(self, fit, {k: precision[k] for k in unsure}, detail)
 
     def _step(self, fit, known, estimate, radius=None, useless=NEGLIGIBLE):
         return self.planner.step(fit, self.stage, known, estimate, self.best_point,
@@ -312,6 +316,19 @@ def _choose(run: _Run, rows: list[dict], batch: list[LineRequest]) -> None:
         else:
             run.radius /= 2  # not to the step's length: a step of few parameters is short
             run.log(f"step to {show(run.names, row['parameters'])} rejected")
+
+
+def _noise_bound(target: Target, se) -> list[str]:
+    """Why a value known to more than half its tolerance counts as known: its target's own
+    noise is larger, and sets the parameters' intervals."""
+    names, units, tolerance = target.names, target.units, target.tolerance
+    return [
+        f"{names[k]} is known to +/- {se[k]:.3g} {units[k]}, more than half its tolerance but "
+        f"at most half the target's own standard error ({target.uncertainty[k]:.3g} "
+        f"{units[k]}): the parameters' intervals hold that noise, and more tests here would "
+        "barely narrow them"
+        for k in range(len(se)) if se[k] > tolerance[k] / NOISE_SIGMAS
+    ]
 
 
 def _replicate(run: _Run, fit: Model, wanted: dict[int, float], detail,

@@ -9,17 +9,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from yadecal.calibration.problem import Parameter, Target
+from yadecal.calibration.problem import NOISE_SIGMAS, Parameter, Target
 
-NOISE_SIGMAS = 2.0  # differences within this many standard errors are noise
 AT_BOUND = 1e-9  # scaled distance that counts as sitting on a bound
 
 
 def within_noise(target: Target, rows, off: list[int], estimate, se) -> str:
     """Describe the remaining error of the values `rows` if it is within NOISE_SIGMAS
-    standard errors, else ''."""
+    standard errors and some of them are not yet known to the target's precision, else ''.
+    Known that well (possible only where the target's own noise exceeds its tolerance), an
+    error within the noise is the model's to close with a step, not more seeds'."""
     parts = []
-    for k in (k for k in rows if k in off):
+    rows = [k for k in rows if k in off]
+    if all(se[k] <= target.precision[k] for k in rows):
+        return ""
+    for k in rows:
         limit = NOISE_SIGMAS * se[k]
         error = abs(estimate[k] - target.goal[k])
         if not error <= limit:

@@ -1,7 +1,7 @@
 """A pilot and a plan before the spend: what the tolerances cost on this scene.
 
 A few lines of repeats at the start point measure the noise of one test; from it follow the
-tests a calibration needs near its end for standard errors of half the tolerances, a rough
+tests a calibration needs near its end for its precision (Target.precision), a rough
 total, and the wall time at the given number of parallel jobs.  The pilot's lines are
 journaled like the calibration's, so a calibration into the same directory reuses them.
 """
@@ -32,7 +32,7 @@ class Plan:
     pilot_tests: int
     noise_pa: dict[float, float]  # standard deviation of one test's tau at each normal stress
     line_se: tuple[float, float]  # of phi (deg) and c (Pa), for one line of tests_per_line
-    tests_for_tolerance: int  # near the final point, for standard errors of tolerance / 2
+    tests_for_tolerance: int  # near the final point, for the target's precision
     expected_tests: int
     seconds_per_test: float
     jobs: int
@@ -53,9 +53,9 @@ class Plan:
             f"noise of one test's {problem.strength} strength: {noise}",
             f"one line of {per_line} tests: standard error of phi {self.line_se[0]:.2g} deg, "
             f"of c {self.line_se[1]:.3g} Pa",
-            f"for standard errors of half the tolerances ({problem.target.phi_tol_deg / 2:g} "
-            f"deg, {problem.target.c_tol_pa / 2:g} Pa): about {self.tests_for_tolerance} tests "
-            f"near the final point ({math.ceil(self.tests_for_tolerance / per_line)} lines)",
+            f"for standard errors of {_precision(problem.target)}: about "
+            f"{self.tests_for_tolerance} tests near the final point "
+            f"({math.ceil(self.tests_for_tolerance / per_line)} lines)",
             f"expected: about {self.expected_tests} shear tests, " + (
                 f"{self.seconds_per_test:.0f} s each, {duration(self.expected_wall_s)} at "
                 f"{self.jobs} parallel jobs" if math.isfinite(self.seconds_per_test)
@@ -125,6 +125,15 @@ def _pilot_line_se(problem: Problem, pilot: list[Measurement], fits: list) -> np
     return model.macro_se(model.center)
 
 
+def _precision(target) -> str:
+    """The standard errors the calibration ends at, for phi and c, and why."""
+    phi, c = target.precision[:2]
+    if phi == target.phi_tol_deg / NOISE_SIGMAS and c == target.c_tol_pa / NOISE_SIGMAS:
+        return f"half the tolerances ({phi:g} deg, {c:g} Pa)"
+    return (f"{phi:.3g} deg and {c:.3g} Pa (half the tolerances, or of the target's own "
+            "standard errors where larger)")
+
+
 def make_plan(problem: Problem, pilot: list[Measurement], jobs: int) -> Plan:
     """The plan from the pilot's lines (all at one point)."""
     tests = [t for m in pilot for t in m.tests]
@@ -133,8 +142,7 @@ def make_plan(problem: Problem, pilot: list[Measurement], jobs: int) -> Plan:
     se = _pilot_se(problem, pilot, [f for f, _ in fits])  # every value of the target
     per_line = problem.tests_per_line
     line_se = se[:2] * math.sqrt(len(tau) / per_line)
-    tolerance = problem.target.tolerance
-    factor = float(np.max((se * NOISE_SIGMAS / tolerance) ** 2))
+    factor = float(np.max((se / problem.target.precision) ** 2))
     for_tolerance = math.ceil(len(tau) * factor)
     getting_there = (1 + len(problem.parameters) + STEPS_GUESS) * per_line
     expected = max(for_tolerance, per_line) + getting_there

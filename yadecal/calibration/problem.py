@@ -11,6 +11,7 @@ from yadecal.parameter import COHESION_PARAMETERS, Parameter
 
 METHODS = ("staged", "joint")
 STRENGTHS = ("peak", "residual")
+NOISE_SIGMAS = 2.0  # differences within this many standard errors are noise
 PHI, C = 0, 1  # indices of the first line's phi and c in a target's values (Target.names)
 # Values of a Jenike yield locus a target can name besides its line: their unit, and the stage
 # of a staged calibration that matches them (the friction group's "phi" or the bonds' "c").
@@ -124,6 +125,14 @@ class Target(HasEstimate):
         return np.array([v for t in self.lines() for v in (t.phi_se_deg, t.c_se_pa)]
                         + [t.se for t in self.locus]
                         + ([self.density.se] if self.density else []))
+
+    @property
+    def precision(self) -> np.ndarray:
+        """The standard error every value must be known to before a calibration ends: half
+        its tolerance, or half the target's own standard error where that is larger.  The
+        parameters' intervals hold the target's noise, so matching a target more closely
+        than it is known narrows them little, at four times the tests per halving."""
+        return np.maximum(self.tolerance, self.uncertainty) / NOISE_SIGMAS
 
     def _density(self, values: tuple) -> tuple:
         """`values` when the target has a density, else nothing."""
