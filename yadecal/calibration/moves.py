@@ -54,6 +54,15 @@ def trust_step(jacobian: np.ndarray, residual: np.ndarray, u: np.ndarray, radius
     return lsq_linear(jacobian, -residual, bounds=bounds, method="bvls").x
 
 
+def resolving_se(se: np.ndarray) -> float:
+    """The smallest standard error of a parameter's effect (in tolerances) over the values
+    that can show it.  A value whose model has no term for the parameter (the density for
+    cohesion: the packing is set before bonds form) has an error of exactly 0 and tells
+    nothing; counted, it made every candidate line score 0 and the first one win."""
+    shown = se[se > 0]
+    return float(np.min(shown)) if shown.size else math.inf
+
+
 def show(names, point: dict[str, float]) -> str:
     return ", ".join(f"{name}={point[name]:.5g}" for name in names)
 
@@ -150,8 +159,8 @@ class Planner:
         for line in candidates:
             u = evidence.scaled(line.point)
             covariance = fit.covariance_with([u] * len(stresses), stresses)
-            se = fit.jacobian_se(covariance)[rows, i] / self.target.tolerance[rows]
-            scores.append(float(np.min(se)))
+            scores.append(resolving_se(fit.jacobian_se(covariance)[rows, i]
+                                       / self.target.tolerance[rows]))
         chosen = candidates[int(np.argmin(scores))]
         self.log(
             f"{self.names[i]}: its effect is not yet told from the noise; a line at "

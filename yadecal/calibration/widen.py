@@ -45,8 +45,8 @@ def least_known(fit: Model, stage: Stage, tolerance: np.ndarray) -> int | None:
         return None
     effect = np.abs(fit.jacobian()[np.ix_(rows, columns)]) / tolerance[rows, None]
     error = fit.jacobian_se()[np.ix_(rows, columns)] / tolerance[rows, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        signal = np.nan_to_num(np.max(effect / error, axis=0), nan=0.0, posinf=np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):  # 0 / 0: a value with no term for it
+        signal = np.max(np.nan_to_num(effect / error, nan=0.0, posinf=np.inf), axis=0)
     return columns[int(np.argmin(signal))]
 
 
