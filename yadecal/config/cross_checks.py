@@ -90,6 +90,8 @@ def _check_travel(config: Config) -> None:
     """The ring must not leave the shear plane: past half the cell's span the sheared area is
     less than half the plane, and the walls no longer hold the sample."""
     shear, box = config.shear, config.box
+    if box.annular:
+        return  # the trough turns: travel is unlimited
     span, most = box.span(), 0.5 * box.span()
     along = "diameter" if box.circular else "length"
     if shear.initial_offset + shear.displacement > most:
@@ -110,7 +112,8 @@ def _check_travel(config: Config) -> None:
                        f"{_show(most - shear.initial_offset)} m in all")
 
 
-_SHAPE_KEYS = {"rectangular": ("length", "width"), "circular": ("diameter",)}
+_SHAPE_KEYS = {"rectangular": ("length", "width"), "circular": ("diameter",),
+               "annular": ("inner_diameter", "outer_diameter")}
 
 
 def _check_cell(config: Config) -> None:

@@ -49,17 +49,21 @@ class YadeSection:
             "script's Python")
 
 
-CELL_SHAPES = ("rectangular", "circular")
+CELL_SHAPES = ("rectangular", "circular", "annular")
+DEFAULT_BARS = 8  # radial bars on an annular cell's lid and on its floor, each
 
 
 @dataclass(frozen=True, kw_only=True)
 class BoxSection:
-    """The shear cell's kind and inner size: a rectangular split box, or a circular cell (a
-    Jenike cell's base ring and shear ring, a circular direct shear box)."""
+    """The shear cell's kind and inner size: a rectangular split box, a circular cell (a
+    Jenike cell's base ring and shear ring, a circular direct shear box), or an annular cell
+    (a ring shear tester's trough and barred lid, ASTM D6773)."""
 
     shape: str = _key(_Choice(CELL_SHAPES), "rectangular",
                       doc='`"rectangular"`: a split box of `length` x `width`; `"circular"`: '
-                          "two rings of inner `diameter` (see [docs/simulated-test.md]"
+                          "two rings of inner `diameter`; `\"annular\"`: a ring shear cell "
+                          "between `inner_diameter` and `outer_diameter` (see "
+                          "[docs/simulated-test.md]"
                           "(simulated-test.md))")
     length: float | None = _key(_LENGTH, None, unit="m", default_doc="required, rectangular",
                                 doc="inner size of the box in the shear direction (x)")
@@ -67,7 +71,24 @@ class BoxSection:
                                doc="inner size of the box across the shear direction (y)")
     diameter: float | None = _key(_LENGTH, None, unit="m", default_doc="required, circular",
                                   doc="inner diameter of the circular cell's two rings")
-    height: float = _key(_LENGTH, doc="height of both halves (rings) together", unit="m")
+    inner_diameter: float | None = _key(_LENGTH, None, unit="m", default_doc="required, annular",
+                                        doc="the annular cell's inner wall: its diameter")
+    outer_diameter: float | None = _key(_LENGTH, None, unit="m", default_doc="required, annular",
+                                        doc="the annular cell's outer wall: its diameter")
+    lid_bars: int | None = _key(_Number(0, 360, integer=True), None,
+                                default_doc=f"{DEFAULT_BARS}, annular",
+                                doc="radial bars under the annular cell's lid, evenly spaced")
+    floor_bars: int | None = _key(_Number(0, 360, integer=True), None,
+                                  default_doc=f"{DEFAULT_BARS}, annular",
+                                  doc="radial bars on the annular cell's floor, evenly spaced")
+    lid_bar_height: float | None = _key(_LENGTH, None, unit="m",
+                                        default_doc="one largest particle diameter, annular",
+                                        doc="how far the lid's bars reach into the sample")
+    floor_bar_height: float | None = _key(_LENGTH, None, unit="m",
+                                          default_doc="one largest particle diameter, annular",
+                                          doc="how high the floor's bars stand")
+    height: float = _key(_LENGTH, doc="height of both halves (rings) together; an annular "
+                         "cell's sample, floor to lid", unit="m")
     lower_height: float | None = _key(
         _LENGTH, None, unit="m", default_doc="half of `height`",
         doc="height of the lower half (a Jenike cell's base ring); the shear plane is at its "
@@ -77,20 +98,56 @@ class BoxSection:
     def circular(self) -> bool:
         return self.shape == "circular"
 
+    @property
+    def annular(self) -> bool:
+        return self.shape == "annular"
+
     def span(self) -> float:
-        """Inner size along the shear direction, m."""
+        """Inner size along the shear direction, m (an annulus: its mean circumference)."""
+        if self.annular:
+            return math.pi * self.mean_radius() * 2.0
         return self.diameter if self.circular else self.length
 
     def narrowest(self) -> float:
-        """The smallest inner size across the plane, m: what the spheres are counted against."""
+        """The smallest inner size across the plane, m: what the spheres are counted against
+        (an annulus: its width)."""
+        if self.annular:
+            return 0.5 * (self.outer_diameter - self.inner_diameter)
         return self.diameter if self.circular else min(self.length, self.width)
 
     def area(self) -> float:
-        """The nominal area of the shear plane (D6128 and D3080 divide by it), m2."""
+        """The nominal area of the shear plane (D6128, D3080 and D6773 divide by it), m2."""
+        if self.annular:
+            return math.pi * (self.outer_diameter**2 - self.inner_diameter**2) / 4.0
         return math.pi * self.diameter**2 / 4.0 if self.circular else self.length * self.width
+
+    def mean_radius(self) -> float:
+        """An annulus's mean radius, m: where shear.velocity and shear.displacement are read."""
+        return 0.25 * (self.inner_diameter + self.outer_diameter)
+
+    def torque_radius(self) -> float:
+        """The radius that turns the torque on an annular lid into its shear force, m: a
+        uniform shear stress tau over the annulus gives T = 2 pi tau (R_o^3 - R_i^3) / 3, and
+        the shear force tau x area is T over this."""
+        r_o, r_i = 0.5 * self.outer_diameter, 0.5 * self.inner_diameter
+        return 2.0 * (r_o**3 - r_i**3) / (3.0 * (r_o**2 - r_i**2))
+
+    def bars(self, where: str) -> int:
+        """The radial bars under the lid (`where` = "lid") or on the floor ("floor")."""
+        given = getattr(self, f"{where}_bars")
+        return DEFAULT_BARS if given is None else given
+
+    def bar_height(self, where: str, largest_diameter: float) -> float:
+        """How far the lid's bars reach down, or the floor's stand up, m."""
+        given = getattr(self, f"{where}_bar_height")
+        return largest_diameter if given is None else given
 
     def describe(self) -> str:
         """The cell in a few words, mm: for reports."""
+        if self.annular:
+            return (f"annular cell {self.inner_diameter * 1e3:.4g}-"
+                    f"{self.outer_diameter * 1e3:.4g} mm across, {self.height * 1e3:.4g} mm "
+                    "high")
         if self.circular:
             return (f"circular cell {self.diameter * 1e3:.4g} mm across, "
                     f"{self.height * 1e3:.4g} mm high")

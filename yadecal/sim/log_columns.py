@@ -1,5 +1,5 @@
 """The force log's columns, named once: the YADE script writes its header from
-FORCE_LOG_COLUMNS (rendered into it as a literal) and its rows in that order;
+force_log_columns() (rendered into it as a literal) and its rows in that order;
 yadecal.sim.analysis reads them."""
 
 from __future__ import annotations
@@ -28,3 +28,13 @@ SPLIT_BOX_COLUMNS: tuple[str, ...] = (
 )
 
 FORCE_LOG_COLUMNS: tuple[str, ...] = REQUIRED_COLUMNS + SPLIT_BOX_COLUMNS
+
+# A turning cell's own (the annular cell): the torque on the held lid, whose shear force
+# (tau x area) is this over box.torque_radius(), and how far the trough has turned. It has
+# no split: its lips' columns are 0 and its shear plane's area is the annulus.
+TURNING_CELL_COLUMNS: tuple[str, ...] = ("lid_torque_nm", "trough_angle_rad")
+
+
+def force_log_columns(shape: str) -> tuple[str, ...]:
+    """The force log's header for a cell of `shape` (box.shape)."""
+    return FORCE_LOG_COLUMNS + (TURNING_CELL_COLUMNS if shape == "annular" else ())

@@ -17,7 +17,7 @@ from yadecal import __version__
 from yadecal.config import Config, ParticlesSection
 from yadecal.psd import CURVE_POINTS
 from yadecal.sim.cells import cell_values
-from yadecal.sim.log_columns import FORCE_LOG_COLUMNS
+from yadecal.sim.log_columns import force_log_columns
 from yadecal.sim.outcomes import FailureKind
 
 SHEAR_TEMPLATE = "shear_test.py.j2"  # the phases; each cell kind is a part of its own (cells)
@@ -197,7 +197,7 @@ def render_shear_script(
             **cell_values(config, protocol),
             normal_stress=None if normal_stress is None else float(normal_stress),
             protocol=protocol,
-            log_columns=FORCE_LOG_COLUMNS,
+            log_columns=force_log_columns(config.box.shape),
             failure_kinds=FailureKind,
         )
     )

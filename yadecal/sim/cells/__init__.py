@@ -1,5 +1,5 @@
 """The shear cells yadecal simulates: one module here and one template part per kind
-(rectangular, circular), on what every kind shares (shared: the slot, the walls' reach and
+(rectangular, circular, annular), on what every kind shares (shared: the slot, the walls' reach and
 height; grooves: a grooved floor and lid for either kind).
 
 A kind is a module of this package (its walls computed in Python, and the checks of them)
@@ -13,10 +13,10 @@ and its part (docs/architecture.md).
 
 from __future__ import annotations
 
-from yadecal.sim.cells import circular, rectangular
+from yadecal.sim.cells import annular, circular, rectangular
 from yadecal.sim.cells.shared import GAP_PER_MIN_RADIUS
 
-KINDS = {"rectangular": rectangular, "circular": circular}  # by box.shape
+KINDS = {"rectangular": rectangular, "circular": circular, "annular": annular}  # by box.shape
 
 
 def cell_values(config, protocol) -> dict:

@@ -83,16 +83,20 @@ def stave_count(radius: float, r_max: float) -> int:
     return min(max(wanted, MIN_STAVES), MAX_STAVES)
 
 
-def _ring(part: str, axis_x: float, radius: float, count: int, thickness: float,
-          z_range) -> list[Stave]:
-    """`count` staves of a ring about (axis_x, 0); z_range(i) gives stave i's bottom and top."""
-    half_width = radius * math.tan(math.pi / count)
+def ring_staves(part: str, axis_x: float, radius: float, count: int, thickness: float,
+                z_range, facing: float = 1.0, name: str = "",
+                trim: float = 0.0) -> list[Stave]:
+    """`count` staves of a ring about (axis_x, 0), their faces toward the axis at `radius`
+    (`facing` -1: away from it, an annulus's inner wall); z_range(i) gives stave i's bottom
+    and top; each is named `name` (else `part`) + "_stave_" + i. `trim` narrows each face at
+    both ends, leaving a notch at every corner."""
+    half_width = radius * math.tan(math.pi / count) - trim
     staves = []
     for i in range(count):
         angle = 2.0 * math.pi * i / count
-        middle = radius + 0.5 * thickness
+        middle = radius + facing * 0.5 * thickness
         z0, z1 = z_range(i)
-        staves.append(Stave(f"{part}_stave_{i}", part, "side",
+        staves.append(Stave(f"{name or part}_stave_{i}", part, "side",
                             (axis_x + middle * math.cos(angle), middle * math.sin(angle),
                              0.5 * (z0 + z1)),
                             (0.5 * thickness, half_width, 0.5 * (z1 - z0)), angle))
@@ -109,9 +113,9 @@ def cell_walls(radius: float, plane: float, r_max: float, r_min: float, reach: f
     outer = radius + thickness
     floor = Stave("floor", "lower", "floor", (-0.5 * offset, 0.0, -0.5 * wall),
                   (outer + 0.5 * offset, outer, 0.5 * wall), 0.0)
-    lower = _ring("lower", 0.0, radius, count, thickness,
+    lower = ring_staves("lower", 0.0, radius, count, thickness,
                   lambda i: (0.0, plane - 0.5 * gap - step * (i % 2)))
-    upper = _ring("upper", -offset, radius, count, thickness,
+    upper = ring_staves("upper", -offset, radius, count, thickness,
                   lambda i: (plane + 0.5 * gap + step * (i % 2), top))
     lid = Stave("lid", "lid", "lid", (-offset, 0.0, top + 1.5 * wall),
                 (radius, radius, 0.5 * wall), 0.0)
@@ -229,8 +233,14 @@ def duplicate_contacts(cell: CircularCell, shift: float, radius: float,
     """Resting spheres (resting_spheres) that touch two walls with (nearly) the same normal:
     (center, wall, wall) for each."""
     walls = [shifted(w, shift) if w.part in ("upper", "lid") else w for w in cell.walls]
+    return parallel_contacts(walls, resting_spheres(cell, shift, radius), radius, parallel)
+
+
+def parallel_contacts(walls, centers, radius: float, parallel: float) -> list:
+    """Of spheres of `radius` at `centers`, those resting on walls (pressed into none) that
+    touch two with (nearly) the same normal: (center, wall, wall) for each."""
     found = []
-    for center in resting_spheres(cell, shift, radius):
+    for center in centers:
         touched = contacts(walls, center, radius)
         if any(depth > 0.015 * radius for _, _, depth in touched):
             continue  # pressed into another wall: not where a sphere can rest
