@@ -52,12 +52,13 @@ class AnnularCell:
 def bars(part: str, count: int, inner: float, outer: float, thickness: float, z0: float,
          z1: float, slot: float) -> list[Stave]:
     """`count` radial bars evenly round the axis between heights z0 and z1, each reaching
-    from `slot` outside the inner wall to `slot` inside the outer one."""
+    from `slot` outside the inner wall to `slot` inside the outer one; the lid's half a
+    pitch round from the floor's."""
     material = "floor" if part == "lower" else "lid"
     middle, half_length = 0.5 * (inner + outer), 0.5 * (outer - inner) - slot
     rows = []
     for k in range(count):
-        angle = 2.0 * math.pi * (k + 0.5) / count
+        angle = 2.0 * math.pi * (k + (0.5 if part == "lid" else 0.0)) / count
         rows.append(Stave(f"{material}_bar_{k}", part, material,
                           (middle * math.cos(angle), middle * math.sin(angle),
                            0.5 * (z0 + z1)),
