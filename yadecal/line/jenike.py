@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from yadecal.line.plots import KPA, MM, _save, plt
+from yadecal.line.plots import KPA, MM, _save, plt, torque_axis
 from yadecal.line.yield_locus import SeedLocus, YieldLocus, evaluate_yield_locus
 from yadecal.line.yield_locus_plot import plot_yield_locus
 from yadecal.sim.analysis import read_force_log
@@ -105,5 +105,6 @@ def plot_procedure_curves(records: list[TestRecord], path: str | PathLike[str]) 
         ax.grid(alpha=0.3)
         ax.legend(fontsize="x-small")
     axes[0][0].set_ylabel("shear stress [kPa]")
+    torque_axis(axes[0][-1], log)
     fig.tight_layout()
     _save(fig, path)

@@ -163,6 +163,22 @@ def plot_failure_line(
     _save(fig, path)
 
 
+def torque_axis(ax, log: pd.DataFrame) -> bool:
+    """A turning cell's lid torque on a right-hand axis beside the shear stress (kPa): the
+    two are proportional (tau = 3 T / (2 pi (R_o^3 - R_i^3))), their ratio read off the log.
+    Whether there was one to draw."""
+    if "lid_torque_nm" not in log.columns:
+        return False
+    sheared = log["shear_stress_pa"].abs() > 0.0
+    if not sheared.any():
+        return False
+    per_pa = float(np.median(log["lid_torque_nm"][sheared] / log["shear_stress_pa"][sheared]))
+    ax.secondary_yaxis("right", functions=(lambda kpa: kpa / KPA * per_pa,
+                                           lambda nm: nm / per_pa * KPA)).set_ylabel(
+        "lid torque [N m]")
+    return True
+
+
 def plot_curves(logs: dict[str, pd.DataFrame], path: str | PathLike[str]) -> None:
     """All shear curves of a campaign on one axis, coloured by each log's median normal stress.
 
@@ -185,8 +201,10 @@ def plot_curves(logs: dict[str, pd.DataFrame], path: str | PathLike[str]) -> Non
             linewidth=1.2,
             label=label,
         )
+    torqued = torque_axis(ax, next(iter(logs.values())))
     fig.colorbar(
-        plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax, label="median normal stress [kPa]"
+        plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax, label="median normal stress [kPa]",
+        pad=0.15 if torqued else 0.05,
     )
     ax.set_xlabel("shear displacement [mm]")
     ax.set_ylabel("shear stress [kPa]")
