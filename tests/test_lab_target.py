@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib
 import json
 import math
+import tomllib
 
 import numpy as np
 import pandas as pd
@@ -16,7 +17,7 @@ import pytest
 from click.testing import CliRunner
 from scipy import stats
 
-from tests.conftest import tiny_data
+from tests.conftest import ROOT, tiny_data
 from tests.test_calibrate import (
     calibrate_command,
     cli_doubles,  # noqa: F401 (a fixture of the tests below)
@@ -276,7 +277,8 @@ def sheet_samples(n=3, c=1000.0, tau_pre=7.2e3) -> list[SeedLocus]:
             for _ in range(n)]
 
 
-def locus_config(tmp_path, samples: list[SeedLocus], target: dict | None = None) -> str:
+def locus_config(tmp_path, samples: list[SeedLocus], target: dict | None = None,
+                 scene: dict | None = None) -> str:
     rows = []
     for k, seed in enumerate(samples):
         rows.append({"sample": f"cell {k}", "kind": "preshear",
@@ -285,17 +287,21 @@ def locus_config(tmp_path, samples: list[SeedLocus], target: dict | None = None)
         rows += [{"sample": f"cell {k}", "kind": "failure", "normal_stress_pa": s,
                   "shear_stress_pa": t} for s, t in zip(seed.sigma_pa, seed.tau_pa, strict=True)]
     pd.DataFrame(rows).to_csv(tmp_path / "locus.csv", index=False)
-    data = tiny_data()
+    data = scene or tiny_data()
     data["shear"] |= {"procedure": "jenike", "preshear_normal_stress": 10e3,
                       "normal_stresses": list(LEVELS)}
     data["target"] = {"lab_yield_locus": "locus.csv"} | (target or {})
     return str(write_toml(tmp_path / "locus.toml", data))
 
 
-def test_a_lab_sheet_is_the_locus_a_simulated_locus_of_the_same_points_would_give(tmp_path):
+@pytest.mark.parametrize("campaign", ["tiny.toml", "tiny_annular.toml"])
+def test_a_lab_sheet_is_the_locus_a_simulated_locus_of_the_same_points_would_give(tmp_path,
+                                                                                   campaign):
+    """A Jenike sheet on the box, a ring shear tester's sheet on the annular cell."""
     samples = sheet_samples()
     simulated = evaluate_yield_locus(samples)
-    resolved = resolve_target(load_config(locus_config(tmp_path, samples)))
+    scene = tomllib.loads((ROOT / "campaigns" / campaign).read_text())
+    resolved = resolve_target(load_config(locus_config(tmp_path, samples, scene=scene)))
     target, values, se = resolved.config.target, simulated.values(), simulated.standard_errors
     assert resolved.locus.values() == pytest.approx(values, rel=1e-12)
     assert resolved.locus.standard_errors == pytest.approx(se, rel=1e-12)
