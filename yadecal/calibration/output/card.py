@@ -53,6 +53,7 @@ def card_data(config: Config, outcome: Outcome) -> dict:
             "damping": calibrated.shear.damping,
             "timestep_safety": calibrated.shear.timestep_safety,
             "procedure": calibrated.shear.procedure,
+            "cell": calibrated.box.describe(),
         },
         "calibrated": {
             report.name: {"value": report.value, "interval_95": [report.low, report.high],
@@ -140,7 +141,8 @@ def _header(card: dict) -> list[str]:
             f"{value['target']:.4g} +/- {value['tolerance']:.3g}")
     protocol = card["protocol"]
     lines += [
-        f"The test filled its sample ({protocol['preparation_method']}) {_fill(protocol)}, "
+        f"The test ran in the {protocol['cell']} ({protocol['procedure']} procedure).",
+        f"It filled its sample ({protocol['preparation_method']}) {_fill(protocol)}, "
         f"consolidated it at {_friction(protocol['consolidation_friction_deg'])}",
         f"and sheared it at {card['material']['friction_deg']:.6g} deg, with NewtonIntegrator "
         f"damping {protocol['damping']:.4g} and a timestep of",
