@@ -27,7 +27,7 @@ MODULES = ("benchlib", "calibration_noise", "calibration_width", "calibrators",
            "circular_cell", "common_consolidation", "density_effect",
            "comparison_plot", "comparison_report", "comparison_table", "failure_line",
            "init_cost", "lab_limit", "lab_sheet", "lip_share", "noise_compare", "overhead",
-           "peak_estimators", "quasistatic", "scaling", "speedup", "step_cost")
+           "peak_estimators", "quasistatic", "ring_shear", "scaling", "speedup", "step_cost")
 
 
 @pytest.fixture(scope="module")
@@ -579,3 +579,31 @@ def test_circular_cell_scenes_have_one_area_and_astm_proportions(across):
     assert configs["box"].particles.count == configs["circular"].particles.count
     mean, low, high = mean_interval([1.0, 2.0, 3.0])
     assert mean == 2.0 and low < 2.0 < high
+
+
+def test_ring_shear_scenes_have_astm_proportions_and_the_same_procedure():
+    from benchmarks.ring_shear import cell_data
+    scenes = {kind: parse_config(cell_data(kind, 3), kind) for kind in ("circular", "annular")}
+    for config in scenes.values():
+        largest = config.particles.largest_diameter()
+        assert config.box.narrowest() >= 10 * largest and config.box.height >= 6 * largest
+        assert config.shear.procedure == "jenike" and config.shear.repeats == 3
+    circular, annular = scenes["circular"], scenes["annular"]
+    assert circular.box.narrowest() == pytest.approx(annular.box.narrowest())
+    assert circular.material == annular.material
+    assert circular.shear.normal_stresses == annular.shear.normal_stresses
+
+
+def test_ring_shear_costs_a_locus_once_per_seed_and_each_point_once(tmp_path):
+    from benchmarks.ring_shear import seed_costs
+    phases = {"consolidate_s": 2.0, "preshear_s": 10.0, "consolidate_steps": 100,
+              "preshear_steps": 1000, "unload_s": 1.0, "shear_s": 5.0, "unload_steps": 10,
+              "shear_steps": 500, "preshear": {"travel_m": 0.006}}
+    for k, seed in enumerate((1, 1, 2)):
+        run = tmp_path / "runs" / "tests" / f"t{k}"
+        run.mkdir(parents=True)
+        (run / "result.json").write_text(json.dumps(
+            {"status": "ok", "seed": seed, "n_particles": 100, "phases": phases}))
+    costs = seed_costs(tmp_path)
+    assert costs[1]["core_s"] == 2.0 + 10.0 + 2 * 6.0 and costs[1]["points"] == 2
+    assert costs[2]["core_s"] == 2.0 + 10.0 + 6.0 and costs[2]["steps"] == 1100 + 510
