@@ -17,6 +17,7 @@ imports from yadecal.config. The package, by concern:
 - executor_checks: the checks of [executor], parse_executor for a campaign's;
 - sieve_table: the particles' sieve table read and checked row by row;
 - cross_checks: the checks that read several sections together;
+- annular_checks: those of the annular cell (its keys, walls, turns and bars);
 - warnings: what a valid config still earns a warning for.
 
 The [preparation] section lives in yadecal.preparation, with every fact about filling.
@@ -25,6 +26,7 @@ The [preparation] section lives in yadecal.preparation, with every fact about fi
 import os
 from dataclasses import replace  # tests/test_grooves.py imports it from here
 
+from yadecal.config.annular_checks import check_annulus, check_bars
 from yadecal.config.cross_checks import (
     PRESHEAR_KEYS,
     _check_calibration,
@@ -155,8 +157,10 @@ def parse_config(data: dict, source: str) -> Config:
         if config.target is not None and config.shear.procedure == "jenike":
             check_locus_limits(config.target, config.shear.preshear_normal_stress)
         _check_cell(config)
+        check_annulus(config)
         _check_travel(config)
         _check_geometry(config)
+        check_bars(config)
         _check_halves(config)
         _check_grooves(config)
     except _Invalid as err:

@@ -4,6 +4,7 @@ consolidation friction, the calibration and its budget."""
 
 import math
 
+from yadecal.config.annular_checks import check_turns
 from yadecal.config.scene_sections import _MAX_FILL, _MIN_FILL, MAX_TESTS
 from yadecal.config.sections import Config
 from yadecal.config.sieve_table import _row
@@ -88,10 +89,12 @@ def _check_tests(config: Config) -> None:
 
 def _check_travel(config: Config) -> None:
     """The ring must not leave the shear plane: past half the cell's span the sheared area is
-    less than half the plane, and the walls no longer hold the sample."""
+    less than half the plane, and the walls no longer hold the sample. An annular cell's
+    trough turns: its travel is counted in turns (check_turns)."""
     shear, box = config.shear, config.box
     if box.annular:
-        return  # the trough turns: travel is unlimited
+        check_turns(config)
+        return
     span, most = box.span(), 0.5 * box.span()
     along = "diameter" if box.circular else "length"
     if shear.initial_offset + shear.displacement > most:
@@ -129,8 +132,10 @@ def _check_cell(config: Config) -> None:
                 raise _Invalid(f"box.{key}", f'a {shape} cell\'s size, not a {box.shape} '
                                f"one's: give {wanted}, or set box.shape = \"{shape}\"")
     if config.shear.initial_offset and not box.circular:
-        raise _Invalid("shear.initial_offset", "the circular cell's start offset: the "
-                       'rectangular box starts aligned; remove it or set box.shape = "circular"')
+        starts = ("the annular cell's trough turns from where it stands; remove it"
+                  if box.annular else 'the rectangular box starts aligned; remove it or set '
+                  'box.shape = "circular"')
+        raise _Invalid("shear.initial_offset", f"the circular cell's start offset: {starts}")
 
 
 def _check_grooves(config: Config) -> None:
@@ -171,11 +176,14 @@ def _check_halves(config: Config) -> None:
                            f"({_show(lowest)} m): it holds no sample to shear")
 
 
+_ACROSS = {"rectangular": "shorter side", "circular": "diameter", "annular": "annulus width"}
+
+
 def _check_geometry(config: Config) -> None:
     box, particles = config.box, config.particles
     diameter = particles.largest_diameter()
     limits = {
-        f"1/{_MIN_SIDES_PER_DIAMETER} of the {'diameter' if box.circular else 'shorter side'}":
+        f"1/{_MIN_SIDES_PER_DIAMETER} of the {_ACROSS[box.shape]}":
         box.narrowest() / _MIN_SIDES_PER_DIAMETER,
         f"1/{_MIN_HEIGHT_PER_DIAMETER} of the height": box.height / _MIN_HEIGHT_PER_DIAMETER,
     }

@@ -24,6 +24,7 @@ _MIN_FILL = 0.40  # below this the settled sample does not reach far enough past
 MAX_SEED = 10**9  # seed + repeat + the two +1000 reseeds stay inside YADE's C int (makeCloud)
 MAX_TESTS = 10_000  # tests of one failure line (normal stresses x repeats)
 MAX_JOBS = 10_000  # concurrent YADE processes: more than the tests of a line is pointless
+MAX_TURNS = 5  # an annular cell's travel, in turns of its mean circumference
 
 
 _POSITIVE = _Number(0, lo_open=True)
@@ -77,22 +78,27 @@ class BoxSection:
                                         doc="the annular cell's outer wall: its diameter")
     lid_bars: int | None = _key(_Number(0, 360, integer=True), None,
                                 default_doc=f"{DEFAULT_BARS}, annular",
-                                doc="radial bars under the annular cell's lid, evenly spaced")
+                                doc="radial bars under the annular cell's lid, evenly spaced; at "
+                                    "the inner wall a largest diameter must fit between two")
     floor_bars: int | None = _key(_Number(0, 360, integer=True), None,
                                   default_doc=f"{DEFAULT_BARS}, annular",
-                                  doc="radial bars on the annular cell's floor, evenly spaced")
+                                  doc="radial bars on the annular cell's floor, evenly spaced (as "
+                                      "`lid_bars`)")
     lid_bar_height: float | None = _key(_LENGTH, None, unit="m",
                                         default_doc="one largest particle diameter, annular",
-                                        doc="how far the lid's bars reach into the sample")
+                                        doc="how far the lid's bars reach into the sample; at most "
+                                            "half of `height`")
     floor_bar_height: float | None = _key(_LENGTH, None, unit="m",
                                           default_doc="one largest particle diameter, annular",
-                                          doc="how high the floor's bars stand")
+                                          doc="how high the floor's bars stand; at most half of "
+                                              "`height`, and the two bars' heights leave 2 "
+                                              "largest diameters of sample between them")
     height: float = _key(_LENGTH, doc="height of both halves (rings) together; an annular "
                          "cell's sample, floor to lid", unit="m")
     lower_height: float | None = _key(
         _LENGTH, None, unit="m", default_doc="half of `height`",
         doc="height of the lower half (a Jenike cell's base ring); the shear plane is at its "
-            "top")
+            "top; not on an annular cell, which has no split")
 
     @property
     def circular(self) -> bool:
@@ -292,7 +298,8 @@ class WallsSection:
         _LENGTH, None, unit="m", default_doc="none: flat floor and lid",
         doc="a grooved floor and lid, as a Jenike cell's base and cover: sawtooth teeth across "
             "the shear direction, one per pitch, their steep faces against the shear; "
-            "given with `groove_depth`. The wall friction keys are the cheaper alternative")
+            "given with `groove_depth`. The wall friction keys are the cheaper alternative; "
+            "not on an annular cell, whose bars grip the sample")
     groove_depth: float | None = _key(
         _LENGTH, None, unit="m", default_doc="none",
         doc="height of the grooves' teeth; at most the mean particle radius, at most half the "
@@ -329,7 +336,9 @@ class ShearSection:
     displacement: float = _key(_POSITIVE, unit="m",
                                doc="travel of the ring; at most half of `box.length` or "
                                    "`box.diameter` (with the Jenike pre-shear's travel and "
-                                   "`initial_offset`)")
+                                   "`initial_offset`); an annular cell's trough: at most "
+                                   f"{MAX_TURNS} turns of the mean circumference (with the "
+                                   "pre-shear's)")
     initial_offset: float = _key(
         _NON_NEGATIVE, 0.0, unit="m",
         doc="the upper ring's start offset against the shear direction, as a Jenike test "

@@ -14,7 +14,8 @@ ASTM_MIN_DIAMETER = 0.05  # m: D3080's smallest circular box
 def astm_warning(config: Config, realised_diameter: float | None = None) -> str | None:
     """A sentence for the user when the cell is smaller than ASTM D3080's proportions, in
     largest diameters: the packing's realised one when given (psd.d_max_m of a result),
-    else the largest the config allows. A circular box also needs D3080's 50 mm diameter."""
+    else the largest the config allows. A circular box also needs D3080's 50 mm diameter; an
+    annular cell's annulus width is what holds its 10 largest diameters."""
     box = config.box
     diameter = realised_diameter or config.particles.largest_diameter()
     sides = box.narrowest() / diameter
@@ -23,8 +24,10 @@ def astm_warning(config: Config, realised_diameter: float | None = None) -> str 
     if sides >= ASTM_SIDES_PER_DIAMETER and height >= ASTM_HEIGHT_PER_DIAMETER and not small:
         return None
     size = (f"{_show(box.diameter * 1e3)} mm across (D3080: 50 mm), " if small else "")
+    # an annular cell's spheres are counted across its annulus (box.narrowest())
+    cell = {"rectangular": "box", "circular": "cell", "annular": "annular cell's annulus"}
     return (
-        f"warning: {config.source}: the {'cell' if box.circular else 'box'} is {size}"
+        f"warning: {config.source}: the {cell[box.shape]} is {size}"
         f"{sides:.1f} largest diameters across and "
         f"{height:.1f} high, below ASTM D3080's {ASTM_SIDES_PER_DIAMETER} and "
         f"{ASTM_HEIGHT_PER_DIAMETER}: wall effects are in its failure line; fine for a first "
