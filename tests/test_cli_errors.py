@@ -89,7 +89,7 @@ def fake_engine(monkeypatch):
 
 
 def test_every_bad_config_names_its_expected_key():
-    assert len(BAD_CONFIGS) >= 90
+    assert len(BAD_CONFIGS) >= 379
     keys = [expected_key(path) for path in BAD_CONFIGS]
     assert "(file)" in keys
 
@@ -461,7 +461,7 @@ def test_control_characters_in_a_path_are_printed_escaped(tmp_path, no_run):
 def test_escaping_corpus_covers_the_reported_cases():
     stems = {path.stem for path in ESCAPING}
     assert {"86_newline_in_key", "87_escape_sequence_in_key"} <= stems
-    assert len(BAD_CONFIGS) >= 90
+    assert len(BAD_CONFIGS) >= 379
 
 
 def test_a_program_name_with_control_characters_is_printed_escaped(tmp_path, no_run):

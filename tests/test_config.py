@@ -197,7 +197,7 @@ def test_unreadable_file_is_reported_on_file_key(tmp_path):
 
 
 def test_corpus_is_large_enough():
-    assert len(BAD_CONFIGS) >= 90
+    assert len(BAD_CONFIGS) >= 379
 
 
 @pytest.mark.parametrize("path", BAD_CONFIGS, ids=lambda path: path.stem)

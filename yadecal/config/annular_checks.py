@@ -27,13 +27,13 @@ def check_annulus(config: Config) -> None:
                        f"box.outer_diameter ({_show(box.outer_diameter)} m): the inner wall "
                        "stands inside the outer one; give the smaller diameter here")
     if box.lower_height is not None:
-        raise _Invalid("box.lower_height", "the split cells' lower half: an annular cell is "
-                       "one trough, sheared under the lid's bars; remove it")
+        raise _Invalid("box.lower_height", "the split cells' lower half: an annular cell has "
+                       "no split, it is one trough sheared under the lid's bars; remove it")
     for name in ("groove_pitch", "groove_depth"):
         if getattr(config.walls, name) is not None:
             raise _Invalid(f"walls.{name}", "an annular cell's floor and lid grip the sample "
                            "with their bars (box.floor_bars, box.lid_bars), not grooves: "
-                           "remove it")
+                           "remove walls.groove_pitch and walls.groove_depth")
     if config.preparation.method == "tamp":
         raise _Invalid("preparation.method", "an annular cell cannot tamp yet: the tamping "
                        'lid would leave its bars behind in each layer; use "pour" or '

@@ -119,6 +119,10 @@ _SHAPE_KEYS = {"rectangular": ("length", "width"), "circular": ("diameter",),
                "annular": ("inner_diameter", "outer_diameter")}
 
 
+def _a(word: str) -> str:
+    return "an" if word[0] in "aeiou" else "a"
+
+
 def _check_cell(config: Config) -> None:
     """Each cell kind has its own size keys, and its two halves must each hold particles."""
     box = config.box
@@ -129,8 +133,9 @@ def _check_cell(config: Config) -> None:
                 raise _Invalid(f"box.{key}", f'required for box.shape = "{box.shape}"')
             if shape != box.shape and given:
                 wanted = " and ".join(f"box.{k}" for k in _SHAPE_KEYS[box.shape])
-                raise _Invalid(f"box.{key}", f'a {shape} cell\'s size, not a {box.shape} '
-                               f"one's: give {wanted}, or set box.shape = \"{shape}\"")
+                raise _Invalid(f"box.{key}", f"{_a(shape)} {shape} cell's size, not "
+                               f"{_a(box.shape)} {box.shape} one's: give {wanted}, or set "
+                               f'box.shape = "{shape}"')
     if config.shear.initial_offset and not box.circular:
         starts = ("the annular cell's trough turns from where it stands; remove it"
                   if box.annular else 'the rectangular box starts aligned; remove it or set '
