@@ -23,7 +23,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from yadecal.sim.cells.circular import Stave, parallel_contacts, ring_staves, stave_count
+from yadecal.sim.cells.circular import (
+    Stave,
+    face_points,
+    parallel_contacts,
+    ring_staves,
+    stave_count,
+)
 from yadecal.sim.cells.shared import GAP_PER_MIN_RADIUS, walls_top
 
 
@@ -132,11 +138,24 @@ def turned(stave: Stave, angle: float) -> Stave:
                  stave.half, stave.angle + angle)
 
 
+def wall_spots(cell: AnnularCell, angle: float, sit: float, heights, points: int = 8) -> list:
+    """Centres `sit` off each wall's faces, `points` along each face and at its seams, at
+    each of `heights`, the trough turned by `angle`: where a sphere rests on a stave or in
+    the corner of two."""
+    c, s = math.cos(angle), math.sin(angle)
+    spots = []
+    for wall, radius, inset in (("outer", cell.outer, sit), ("inner", cell.inner, -sit)):
+        for x, y in face_points(radius, cell.staves(wall), 0.0, inset, points):
+            spots += [(c * x - s * y, s * x + c * y, z) for z in heights]
+    return spots
+
+
 def duplicate_contacts(cell: AnnularCell, angle: float, radius: float, lid_face: float,
                        points: int = 60, parallel: float = 0.999) -> list:
-    """Spheres of `radius` resting against the walls, the floor, the bars and the lid (its
-    bottom face at `lid_face`) where particles can be, the trough turned by `angle`, that
-    touch two walls with (nearly) the same normal: (center, wall, wall) for each."""
+    """Spheres of `radius` resting against the walls (their faces and seams), the floor, the
+    bars and the lid (its bottom face at `lid_face`) where particles can be, the trough
+    turned by `angle`, that touch two walls with (nearly) the same normal: (center, wall,
+    wall) for each."""
     shift = lid_face - (cell.top + cell.wall + cell.lid_bar_height)
     walls = []
     for w in cell.walls:
@@ -154,4 +173,5 @@ def duplicate_contacts(cell: AnnularCell, angle: float, radius: float, lid_face:
         for rho in (cell.inner + sit, 0.5 * (cell.inner + cell.outer), cell.outer - sit,
                     cell.inner + 2.0 * radius, cell.outer - 2.0 * radius):
             spots += [(rho * math.cos(theta), rho * math.sin(theta), z) for z in heights]
+    spots += wall_spots(cell, angle, sit, heights)
     return parallel_contacts(walls, spots, radius, parallel)

@@ -180,8 +180,9 @@ def contacts(walls, center, radius: float) -> list[tuple[str, tuple[float, float
     return found
 
 
-def _face_points(radius: float, count: int, axis_x: float, inset: float, points: int):
-    """(x, y) at `inset` from a ring's inner faces, `points` along each face, its seams too."""
+def face_points(radius: float, count: int, axis_x: float, inset: float, points: int):
+    """(x, y) at `inset` from a ring's inner faces, `points` along each face, its seams too
+    (a negative inset: outside faces that look away from the axis, an annulus's inner wall)."""
     half_width = radius * math.tan(math.pi / count)
     for i in range(count):
         angle = 2.0 * math.pi * i / count
@@ -206,9 +207,9 @@ def resting_spheres(cell: CircularCell, shift: float, radius: float, depth: floa
     r, n, sit = cell.radius, cell.staves, radius * (1.0 - depth)
     upper_x = shift - cell.offset
     found = []
-    for x, y in _face_points(r, n, 0.0, sit, points):
+    for x, y in face_points(r, n, 0.0, sit, points):
         found += [(x, y, z) for z in (radius, 0.5 * cell.plane, cell.plane - radius)]
-    for x, y in _face_points(r, n, upper_x, sit, points):
+    for x, y in face_points(r, n, upper_x, sit, points):
         found += [(x, y, z) for z in (cell.plane + radius, cell.top - radius)]
     span = r + abs(upper_x)
     grid_points = [(-span + 2.0 * span * i / grid + min(upper_x, 0.0),
