@@ -14,6 +14,7 @@ from yadecal.config import Config, parse_config
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = ROOT / "campaigns" / "tiny.toml"
+ANNULAR = ROOT / "tests" / "data" / "annular.toml"  # a small annular cell's scene
 
 
 # Slowest first: with the suite spread over cores a file to a worker, the Slurm file and the
@@ -57,6 +58,15 @@ def tiny_config(**sections: dict) -> Config:
     for section, values in sections.items():
         data.setdefault(section, {}).update(values)
     return parse_config(data, str(TINY))
+
+
+def annular_config(**sections: dict) -> Config:
+    """tests/data/annular.toml with some keys replaced (None: removed)."""
+    data = tomllib.loads(ANNULAR.read_text())
+    for section, values in sections.items():
+        merged = data.get(section, {}) | values
+        data[section] = {k: v for k, v in merged.items() if v is not None}
+    return parse_config(data, str(ANNULAR))
 
 
 def stand_in_command(directory: Path, name: str, script: str, monkeypatch) -> Path:

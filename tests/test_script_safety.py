@@ -29,10 +29,10 @@ import jinja2.meta
 import numpy as np
 import pytest
 
-from tests.conftest import tiny_config, tiny_data
+from tests.conftest import annular_config, tiny_config, tiny_data
 from yadecal.config import ConfigError, load_config, parse_config
 from yadecal.sim.cells import cell_values
-from yadecal.sim.log_columns import FORCE_LOG_COLUMNS
+from yadecal.sim.log_columns import FORCE_LOG_COLUMNS, force_log_columns
 from yadecal.sim.scripts import (
     SHEAR_TEMPLATE,
     Protocol,
@@ -95,6 +95,8 @@ LOWER_HEIGHT_ONLY = {"HALF", "GROOVE_DEPTH", "GROOVE_TEETH"}
 # fills in layers and loads the lid.
 TAMPED = {"method": "tamp", "tamp_stress": 5e3}
 PROCEDURES = {"direct": {}, "jenike": {"procedure": "jenike", "preshear_normal_stress": 4e4}}
+# The annular cell cannot tamp: its scripts are checked pluviated, which fills in layers.
+PLUVIATED = {"method": "pluviate", "drop_height": 0.05}
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -493,7 +495,7 @@ def _circular(**sections: dict):
 
 def _every_script() -> dict[str, str]:
     """Every mode of the script for the tiny scene, a cohesive and rolling one, a sieve
-    table and the Jenike procedure."""
+    table and the Jenike procedure, in each cell kind."""
 
     configs = {
         "tiny": tiny_config(),
@@ -506,12 +508,21 @@ def _every_script() -> dict[str, str]:
                                             "preshear_displacement": 0.003}),
         "grooved": tiny_config(walls={"groove_pitch": 0.002, "groove_depth": 0.0005}),
         "circular_grooved": _circular(walls={"groove_pitch": 0.002, "groove_depth": 0.0005}),
-        "pluviated": tiny_config(preparation={"method": "pluviate", "drop_height": 0.05}),
+        "pluviated": tiny_config(preparation=PLUVIATED),
         "tamped": tiny_config(preparation=TAMPED),
         "circular_tamped": _circular(preparation=TAMPED),
         "circular_sieve": _circular(particles={"radius": None, "radius_rel_fuzz": None,
                                                "psd_sizes_m": [0.0016, 0.002, 0.0024],
                                                "psd_passing": [0.0, 0.6, 1.0]}),
+        "annular": annular_config(),
+        "annular_jenike": annular_config(shear=PROCEDURES["jenike"]),
+        "annular_pluviated": annular_config(preparation=PLUVIATED),
+        "annular_sieve": annular_config(particles={"radius": None, "radius_rel_fuzz": None,
+                                                   "count": 800,
+                                                   "psd_sizes_m": [0.0014, 0.0018, 0.0022],
+                                                   "psd_passing": [0.0, 0.6, 1.0]}),
+        "annular_bonded": annular_config(material={"normal_cohesion": 1e5,
+                                                   "shear_cohesion": 1e5, "rolling_eta": 0.1}),
     }
     scripts = {}
     for name, config in configs.items():
@@ -561,3 +572,29 @@ def test_a_hostile_value_everywhere_stays_a_constant_in_the_circular_cell_too(ho
     assigned = _assignments(tree)
     for name in ("DIAMETER", "INITIAL_OFFSET", "HEIGHT", "COUNT"):
         assert ast.literal_eval(assigned[name]) == hostile, name
+
+
+ANNULAR_PART = "cell_annular.py.j2"
+
+
+@pytest.mark.parametrize("hostile", HOSTILE[:8], ids=range(8))
+def test_a_hostile_value_everywhere_stays_a_constant_in_the_annular_cell_too(hostile):
+    """The annular part's config values as hostile strings (its walls, computed in Python
+    from numbers, as rendered), filled in layers as the tamped scripts above are (the annular
+    cell cannot tamp): the script has the benign one's structure."""
+    config = annular_config(preparation=PLUVIATED)
+    benign = _parse(render_shear_script(config, 2e4, 1))
+    text = TEMPLATE_TEXT + resources.files("yadecal.templates").joinpath(ANNULAR_PART).read_text()
+    context = _template_context(hostile, False) | {"cell_template": ANNULAR_PART}
+    context["preparation"] = _Everything(hostile, {"method": PLUVIATED["method"]})
+    context["log_columns"] = [hostile] * len(force_log_columns("annular"))
+    env = _environment()
+    names = jinja2.meta.find_undeclared_variables(env.parse(text)) - SWITCHES - set(context)
+    context |= {name: _Everything(hostile) for name in names}
+    context |= cell_values(config, Protocol.for_config(config))
+    tree = _parse(_render_template(context))
+    assert _masked(tree) == _masked(benign)
+    assigned = _assignments(tree)
+    for name in ("HEIGHT", "COUNT", "LAYERS", "DROP_SPEED"):
+        assert ast.literal_eval(assigned[name]) == hostile, name
+    assert ast.literal_eval(assigned["LOG_COLUMNS"]) == context["log_columns"]
