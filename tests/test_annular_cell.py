@@ -11,6 +11,7 @@ import math
 import pytest
 
 from tests.conftest import annular_config, script_constants
+from yadecal.config import astm_warning
 from yadecal.sim.cells.annular import AnnularCell, config_cell, duplicate_contacts
 from yadecal.sim.cells.circular import ring_staves, stave_count
 from yadecal.sim.cells.shared import GAP_PER_MIN_RADIUS
@@ -153,6 +154,16 @@ def test_the_annulus_area_and_radii():
                  for r in (r_i + (k + 0.5) * width for k in range(rings)))
     assert torque / box.torque_radius() == pytest.approx(box.area(), rel=1e-8)
     assert r_i < box.mean_radius() < box.torque_radius() < r_o
+
+
+def test_the_astm_warning_counts_the_largest_diameters_across_the_annulus():
+    warning = astm_warning(CONFIG)
+    across = CONFIG.box.narrowest() / PARTICLES.largest_diameter()
+    assert f"annulus is {across:.1f} largest diameters across" in warning
+    wide = annular_config(box={"inner_diameter": 0.1, "outer_diameter": 0.15, "height": 0.014},
+                          particles={"count": 38000, "radius": 0.00075})
+    assert wide.box.narrowest() >= 10 * wide.particles.largest_diameter()
+    assert astm_warning(wide) is None
 
 
 def test_the_script_builds_these_walls_and_assigns_the_cell_s_literals():
