@@ -554,22 +554,29 @@ def test_every_rendered_script_passes_the_projects_lint(tmp_path):
 CIRCULAR_PART = "cell_circular.py.j2"
 
 
-@pytest.mark.parametrize("hostile", HOSTILE[:8], ids=range(8))
-def test_a_hostile_value_everywhere_stays_a_constant_in_the_circular_cell_too(hostile):
-    """The circular part's config values as hostile strings (its walls, computed in Python
-    from numbers, as rendered): the script has the benign one's structure."""
-    path = ROOT / "campaigns" / "tiny_circular.toml"
-    config = parse_config(tomllib.loads(path.read_text()) | {"preparation": TAMPED}, str(path))
+def _hostile_cell_script(config, part: str, hostile, **context) -> dict[str, ast.expr]:
+    """The script of `config`'s cell `part` with every value of the context but the cell's
+    walls (computed in Python from numbers, as rendered) the hostile string, `context`
+    replacing some: checked to have the benign script's structure, its assignments."""
     benign = _parse(render_shear_script(config, 2e4, 1))
-    text = TEMPLATE_TEXT + resources.files("yadecal.templates").joinpath(CIRCULAR_PART).read_text()
-    context = _template_context(hostile, False) | {"cell_template": CIRCULAR_PART}
+    text = TEMPLATE_TEXT + resources.files("yadecal.templates").joinpath(part).read_text()
+    context = _template_context(hostile, False) | {"cell_template": part} | context
     env = _environment()
     names = jinja2.meta.find_undeclared_variables(env.parse(text)) - SWITCHES - set(context)
     context |= {name: _Everything(hostile) for name in names}
     context |= cell_values(config, Protocol.for_config(config))
     tree = _parse(_render_template(context))
     assert _masked(tree) == _masked(benign)
-    assigned = _assignments(tree)
+    return _assignments(tree)
+
+
+@pytest.mark.parametrize("hostile", HOSTILE[:8], ids=range(8))
+def test_a_hostile_value_everywhere_stays_a_constant_in_the_circular_cell_too(hostile):
+    """The circular part's config values as hostile strings: the script has the benign one's
+    structure."""
+    path = ROOT / "campaigns" / "tiny_circular.toml"
+    config = parse_config(tomllib.loads(path.read_text()) | {"preparation": TAMPED}, str(path))
+    assigned = _hostile_cell_script(config, CIRCULAR_PART, hostile)
     for name in ("DIAMETER", "INITIAL_OFFSET", "HEIGHT", "COUNT"):
         assert ast.literal_eval(assigned[name]) == hostile, name
 
@@ -579,22 +586,13 @@ ANNULAR_PART = "cell_annular.py.j2"
 
 @pytest.mark.parametrize("hostile", HOSTILE[:8], ids=range(8))
 def test_a_hostile_value_everywhere_stays_a_constant_in_the_annular_cell_too(hostile):
-    """The annular part's config values as hostile strings (its walls, computed in Python
-    from numbers, as rendered), filled in layers as the tamped scripts above are (the annular
-    cell cannot tamp): the script has the benign one's structure."""
-    config = annular_config(preparation=PLUVIATED)
-    benign = _parse(render_shear_script(config, 2e4, 1))
-    text = TEMPLATE_TEXT + resources.files("yadecal.templates").joinpath(ANNULAR_PART).read_text()
-    context = _template_context(hostile, False) | {"cell_template": ANNULAR_PART}
-    context["preparation"] = _Everything(hostile, {"method": PLUVIATED["method"]})
-    context["log_columns"] = [hostile] * len(force_log_columns("annular"))
-    env = _environment()
-    names = jinja2.meta.find_undeclared_variables(env.parse(text)) - SWITCHES - set(context)
-    context |= {name: _Everything(hostile) for name in names}
-    context |= cell_values(config, Protocol.for_config(config))
-    tree = _parse(_render_template(context))
-    assert _masked(tree) == _masked(benign)
-    assigned = _assignments(tree)
+    """The annular part's config values as hostile strings, filled in layers as the tamped
+    scripts above are (the annular cell cannot tamp): the script has the benign one's
+    structure."""
+    columns = [hostile] * len(force_log_columns("annular"))
+    assigned = _hostile_cell_script(
+        annular_config(preparation=PLUVIATED), ANNULAR_PART, hostile, log_columns=columns,
+        preparation=_Everything(hostile, {"method": PLUVIATED["method"]}))
     for name in ("HEIGHT", "COUNT", "LAYERS", "DROP_SPEED"):
         assert ast.literal_eval(assigned[name]) == hostile, name
-    assert ast.literal_eval(assigned["LOG_COLUMNS"]) == context["log_columns"]
+    assert ast.literal_eval(assigned["LOG_COLUMNS"]) == columns
