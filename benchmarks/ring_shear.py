@@ -141,6 +141,7 @@ def _values(cell: dict, key: str) -> list[float]:
 
 def hidden_part(store: Path, jobs: int, budget: int, report: dict) -> None:
     truth_data = cell_data("annular", 2, seed=101)
+    truth_data["shear"] |= {"stop_after_peak": True}   # as the calibration's lines
     truth_config = write_toml(store / "hidden_truth.toml", truth_data)
     truth_out = store / "hidden_truth"
     _yadecal("shear", str(truth_config), "--out", str(truth_out), "--jobs", str(jobs))
@@ -151,6 +152,7 @@ def hidden_part(store: Path, jobs: int, budget: int, report: dict) -> None:
     log(f"truth: sigma_c {truth['sigma_c_pa']:.0f} Pa, ffc {truth['ffc']:.2f}")
     data = cell_data("annular", 2, seed=1)
     data["material"] |= {"friction_deg": 18.0, "normal_cohesion": 2e4, "shear_cohesion": 2e4}
+    data["shear"] |= {"stop_after_peak": True}   # the peak locus only: shears stop early
     se = {k: truth.get(f"{k}_se") or 0.0 for k in ("phi_lin_deg", "c_pa", "sigma_c_pa", "ffc")}
     data["target"] = {
         "phi_deg": truth["phi_lin_deg"], "phi_tol_deg": 2.0, "phi_se_deg": se["phi_lin_deg"],
@@ -187,7 +189,7 @@ def main() -> None:
                    help="where the runs are kept, and reused by a second run")
     p.add_argument("--seeds", type=int, default=3, help="seeds per cell in the locus part")
     p.add_argument("--parts", default="locus,hidden", help="which parts, comma-separated")
-    p.add_argument("--budget", type=int, default=60, help="the calibration's max_simulations")
+    p.add_argument("--budget", type=int, default=40, help="the calibration's max_simulations")
     p.add_argument("--jobs", type=int, default=2)
     args = p.parse_args()
     if args.quick:

@@ -14,7 +14,7 @@ from yadecal.config import Config, parse_config
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = ROOT / "campaigns" / "tiny.toml"
-ANNULAR = ROOT / "tests" / "data" / "annular.toml"  # a small annular cell's scene
+ANNULAR = ROOT / "campaigns" / "tiny_annular.toml"  # a small annular cell's scene
 
 
 # Slowest first: with the suite spread over cores a file to a worker, the Slurm file and the
@@ -61,7 +61,7 @@ def tiny_config(**sections: dict) -> Config:
 
 
 def annular_config(**sections: dict) -> Config:
-    """tests/data/annular.toml with some keys replaced (None: removed)."""
+    """campaigns/tiny_annular.toml with some keys replaced (None: removed)."""
     data = tomllib.loads(ANNULAR.read_text())
     for section, values in sections.items():
         merged = data.get(section, {}) | values

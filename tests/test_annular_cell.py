@@ -88,14 +88,15 @@ def test_the_check_finds_the_double_contacts_of_an_untrimmed_inner_wall():
                    for _, a, b in found)
 
 
-@pytest.mark.parametrize(("where", "count"), [("floor", 3), ("lid", 3)])
-def test_the_bars_stand_evenly_round_the_axis_short_of_both_walls(where, count):
+@pytest.mark.parametrize(("where", "count", "phase"), [("floor", 8, 0.0), ("lid", 8, 0.5)])
+def test_the_bars_stand_evenly_round_the_axis_short_of_both_walls(where, count, phase):
+    """The lid's bars half a pitch round from the floor's."""
     bars = walls(f"{where}_bar_")
     assert len(bars) == count == CONFIG.box.bars(where)
     inner_reach = max(math.hypot(*corner) for stave in walls("inner_stave_")
                       for corner in face_corners(stave, 1.0))
     for k, bar in enumerate(bars):
-        assert bar.angle == pytest.approx(2.0 * math.pi * (k + 0.5) / count)
+        assert bar.angle == pytest.approx(2.0 * math.pi * (k + phase) / count)
         middle = math.hypot(bar.center[0], bar.center[1])
         assert middle == pytest.approx(0.5 * (CELL.inner + CELL.outer))
         # a slot short of each wall's circle: no face of a bar is a wall's plane

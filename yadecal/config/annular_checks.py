@@ -66,7 +66,7 @@ def check_turns(config: Config) -> None:
 
 def check_bars(config: Config) -> None:
     """The lid's and the floor's bars: each at most half the sample high, sample enough
-    between them, and room for a sphere between two neighbours at the inner wall."""
+    between them, and room for a sphere between two neighbours at the mean radius."""
     box = config.box
     if not box.annular:
         return
@@ -92,11 +92,12 @@ def check_bars(config: Config) -> None:
 
 
 def _check_bar_counts(config: Config, largest: float) -> None:
-    """A bar is one largest radius thick (yadecal/sim/cells/annular.py): at the inner wall,
-    where neighbours are closest, a largest sphere must fit between two."""
+    """A bar is one largest radius thick (yadecal/sim/cells/annular.py): at the mean radius,
+    where the travel is read, a largest sphere must fit between two neighbours (nearer the
+    inner wall they converge, as a tester's do, and the core between them holds less)."""
     box = config.box
     thickness = 0.5 * largest
-    circumference = math.pi * box.inner_diameter
+    circumference = 2.0 * math.pi * box.mean_radius()
     for where in ("lid", "floor"):
         count = box.bars(where)
         if count == 0 or circumference / count - thickness >= largest:
@@ -105,7 +106,7 @@ def _check_bar_counts(config: Config, largest: float) -> None:
         given = getattr(box, f"{where}_bars") is not None
         shown = f"{count}" if given else f"the default {count}"
         raise _Invalid(f"box.{where}_bars", f"{shown} bars are {_show(circumference / count)} "
-                       f"m apart at the inner wall ({_show(box.inner_diameter)} m across), "
-                       f"each {_show(thickness)} m thick: the gap between neighbours is less "
-                       f"than a largest diameter ({_show(largest)} m); give at most {most}, "
-                       "or a larger box.inner_diameter")
+                       f"m apart at the mean radius ({_show(box.mean_radius())} m), each "
+                       f"{_show(thickness)} m thick: the gap between neighbours is less than "
+                       f"a largest diameter ({_show(largest)} m); give at most {most}, or a "
+                       "wider annulus")
