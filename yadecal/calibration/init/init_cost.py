@@ -1,7 +1,9 @@
-"""What a written config will cost, before any YADE: the steps of one test from its scene,
-the measured cost of a particle-step, and the tests a calibration needs from a noise model
-of a scene of that size, by the plan's own rule (plan.expected_tests). `calibrate --plan`
-then measures what this only estimates (benchmarks/init_cost.py compares the two)."""
+"""What a written config will cost, before any YADE: the steps of one test from its scene
+(its seed's settling from the height its cloud falls, a consolidation's measured count of
+steps, its shear's travel), the measured cost of a particle-step, and the tests a calibration
+needs from a noise model of a scene of that size, by the plan's own rule
+(plan.expected_tests). `calibrate --plan` then measures what this only estimates
+(benchmarks/init_cost.py compares the two)."""
 
 from __future__ import annotations
 
@@ -13,18 +15,45 @@ import numpy as np
 from yadecal.calibration.study.pilot import PILOT_LINES, duration, expected_tests
 from yadecal.calibration.target.problem import NOISE_SIGMAS
 from yadecal.config import Config
+from yadecal.sim.scripts import GRAVITY, Protocol
 
-# Measured figures of benchmarks/README.md, each at 1,500 / 5,000 / 10,000 spheres:
-STEP_US = (0.82, 1.23, 1.74)  # us per particle-step of a shear step, 1 thread (step_cost.py)
-PREPARE_STEPS = (50_600, 57_800, 64_600)  # settling + consolidation steps (scaling_astm)
+# Measured figures, each from benchmarks/README.md and the result file named.
+#
+# A particle-step's cost, us, one thread. Its growth with the count (the contact loop's
+# working set) is step_cost.py's: 0.82 / 1.23 / 1.74 us at 1,500 / 5,000 / 10,000 spheres
+# (results/step_cost.md: the ASTM scene's shear, with bonds, on an Intel Xeon). Its level is
+# init_cost.py's: 0.41 us at 1,853 spheres (results/init_cost.md, the README's reading of its
+# run stores: 108 s for 143,000 consolidation and shear steps, start-up included; no bonds,
+# an AMD EPYC), 0.46 of step_cost's there. Not a bonded and an unbonded figure: in one run
+# (results/scaling_astm.md) the consolidation, before any bond forms, cost what the bonded
+# shear did per particle-step (0.98 and 0.97 us at 1,500 spheres, 1.37 and 1.80 at 5,000,
+# 2.13 and 2.29 at 10,000), so the 2.2x between the two is the machines' and the scenes'.
+# circular_cell.py, on init_cost's machine, measured 0.39-0.40 us for 440 spheres
+# (results/circular_cell.md): held below the counts measured.
+STEP_COST_US = (0.82, 1.23, 1.74)
 _SIZES = (1_500, 5_000, 10_000)
-REFERENCE_TIMESTEP = 2.884e-6  # s: those runs' timestep (0.5 x 0.8 mm x sqrt(2600 / 5e7))
-STARTUP_S = 1.26  # s: starting YADE's interpreter, per process (scaling_astm)
+MEASURED_US, MEASURED_AT = 0.41, 1_853
+# Settling spheres touch fewer others: settling cost 0.45 / 0.45 / 0.48 of the consolidation
+# per particle-step at 1,500 / 5,000 / 10,000 spheres (results/scaling_astm.md).
+SETTLE_COST_SHARE = 0.45
+# Settling: the cloud falls from its top (its solid volume at the pour's packing over the
+# area), damped as the script's fall_time, then calms. The calm took 0.0137-0.0177 s in each
+# scene measured: scaling_astm's (38,200 / 44,000 / 49,000 steps at 2.9e-6 s,
+# results/scaling_astm.md) and init_cost's (72,800 at 9.0e-7 s, the README).
+CALM_S = 0.014
+# Consolidation: a count of steps, not a time: 12,400 / 13,800 / 15,600 at 1,500 / 5,000 /
+# 10,000 spheres (results/scaling_astm.md, at 2.9e-6 s) and 14,000 at 1,853 (init_cost, at
+# 9.0e-7 s, a timestep 3.2 times shorter). A Jenike test's unload to its normal stress is
+# taken as one more (not measured).
+CONSOLIDATE_STEPS = (12_400, 13_800, 15_600)
+STARTUP_S = 1.26  # s: starting YADE's interpreter, per process (results/scaling_astm.md)
 NOISE_AT_600 = 0.117  # sd of one test's peak over its mean at 600 spheres (peak_estimators)
-FIGURES = ("benchmarks/README.md: step_cost.py (0.82 / 1.23 / 1.74 us per particle-step at "
-           "1,500 / 5,000 / 10,000 spheres), scaling_astm (50,600-64,600 steps of settling and "
-           "consolidation), peak_estimators.py (one test's peak varies by 0.117 of itself at "
-           "600 spheres; taken as 1/sqrt(count))")
+FIGURES = ("benchmarks/README.md: init_cost.py (0.41 us per particle-step at 1,853 spheres; "
+           "72,800 settling and 14,000 consolidating steps), step_cost.py (its growth with the "
+           "count: 0.82 / 1.23 / 1.74 us at 1,500 / 5,000 / 10,000 spheres), scaling_astm "
+           "(settling's calm and cost share, 12,400-15,600 consolidating steps), "
+           "peak_estimators.py (one test's peak varies by 0.117 of itself at 600 spheres; "
+           "taken as 1/sqrt(count))")
 
 
 def _at(count: int, values: tuple[float, ...]) -> float:
@@ -32,10 +61,36 @@ def _at(count: int, values: tuple[float, ...]) -> float:
     return float(np.interp(math.log(count), np.log(_SIZES), values))
 
 
+def us_per_step(count: int) -> float:
+    """The cost of a particle-step at `count` spheres: init_cost's level, step_cost's growth
+    (held below MEASURED_AT)."""
+    return MEASURED_US * _at(max(count, MEASURED_AT), STEP_COST_US) / _at(MEASURED_AT,
+                                                                          STEP_COST_US)
+
+
+@dataclass(frozen=True)
+class Steps:
+    """One test's steps by phase, with its share of what the tests of its seed share: the
+    settled sample (and in the Jenike procedure the consolidation and the pre-shear)."""
+
+    settle: float
+    consolidate: float
+    shear: float  # its shear, and its share of a Jenike pre-shear
+    processes: float  # YADE processes, its share of the shared ones
+
+    @property
+    def total(self) -> int:
+        return math.ceil(self.settle + self.consolidate + self.shear)
+
+    def weighted(self) -> float:
+        """The steps at a consolidation's or shear's cost per particle-step."""
+        return SETTLE_COST_SHARE * self.settle + self.consolidate + self.shear
+
+
 @dataclass(frozen=True)
 class Cost:
     count: int
-    steps: int  # of one test, its share of a pre-shear included
+    steps: Steps
     us_per_step: float
     seconds_per_test: float
     noise: float  # sd of one test's strength over its mean
@@ -55,9 +110,13 @@ class Cost:
 
     def describe(self) -> list[str]:
         plan_s = self.plan_tests * self.seconds_per_test / self.cores
+        steps = self.steps
         return [
-            f"one test: {self.count} spheres x {self.steps} steps x {self.us_per_step:.2f} us "
-            f"per particle-step + {STARTUP_S:g} s start-up = {self.seconds_per_test:.0f} s",
+            f"one test: {self.count} spheres x {steps.total} steps ({steps.settle:.0f} its "
+            f"share of settling, at {SETTLE_COST_SHARE:g} of the cost; {steps.consolidate:.0f} "
+            f"consolidating; {steps.shear:.0f} shearing) x {self.us_per_step:.2f} us per "
+            f"particle-step + {steps.processes:.2f} x {STARTUP_S:g} s start-up = "
+            f"{self.seconds_per_test:.0f} s",
             f"noise of one test: {self.noise:.3f} of its strength; for the tolerances, about "
             f"{self.for_tolerance} tests near the final point; expected {self.expected} shear "
             f"tests in all (plan.expected_tests)",
@@ -67,25 +126,46 @@ class Cost:
         ]
 
 
-def test_steps(config: Config) -> int:
-    """Steps of one test: its settling and consolidation (the measured counts, at this
-    timestep), its shear, and its share of its seed's Jenike pre-shear."""
-    particles, shear = config.particles, config.shear
-    timestep = shear.timestep_safety * particles.smallest_radius() * math.sqrt(
-        particles.density / config.material.young)  # YADE's PWaveTimeStep for spheres
+def timestep(config: Config) -> float:
+    """YADE's PWaveTimeStep for spheres, times the config's safety, s."""
+    particles = config.particles
+    return config.shear.timestep_safety * particles.smallest_radius() * math.sqrt(
+        particles.density / config.material.young)
+
+
+def settle_steps(config: Config) -> float:
+    """A seed's settling: its cloud's fall from its top, damped (the script's fall_time),
+    then CALM_S of calming, at the timestep."""
+    top = config.particles.solid_volume() / (Protocol.cloud_packing * config.box.area())
+    fall = math.sqrt(2.0 * top / (GRAVITY * (1.0 - config.shear.damping)))
+    return (fall + CALM_S) / timestep(config)
+
+
+def one_test_steps(config: Config) -> Steps:
+    """Steps of one test of a line: its share of its seed's settled sample (shared by the
+    line's normal stresses, sim/runner), its consolidation, its shear, and in the Jenike
+    procedure its share of its seed's consolidation and pre-shear (at its longest) and its
+    unload. Shared stages the calibration's later points reuse are not subtracted."""
+    shear = config.shear
+    count, stresses = config.particles.count, len(shear.normal_stresses)
+    dt = timestep(config)
+    consolidate = _at(count, CONSOLIDATE_STEPS)
     travel = shear.displacement
-    if shear.procedure == "jenike":
-        travel += shear.preshear_travel() / len(shear.normal_stresses)
-    prepare = _at(particles.count, PREPARE_STEPS) * REFERENCE_TIMESTEP / timestep
-    return math.ceil(prepare + travel / (shear.velocity * timestep))
+    if shear.procedure == "jenike":  # the seed's consolidation and pre-shear, then unloads
+        travel += shear.preshear_travel() / stresses
+        return Steps(settle_steps(config) / stresses, consolidate * (1.0 + 1.0 / stresses),
+                     travel / (shear.velocity * dt), 1.0 + 3.0 / stresses)
+    own = shear.reuse_consolidation  # a consolidation of its own, saved by its own process
+    return Steps(settle_steps(config) / stresses, consolidate, travel / (shear.velocity * dt),
+                 1.0 + float(own) + 1.0 / stresses)
 
 
 def estimate(config: Config, cores: int) -> Cost:
     """The cost of calibrating `config` (its target resolved) on `cores` local processes."""
     count = config.particles.count
-    steps = test_steps(config)
-    us = _at(count, STEP_US)
-    seconds = count * steps * us * 1e-6 + STARTUP_S
+    steps = one_test_steps(config)
+    us = us_per_step(count)
+    seconds = count * steps.weighted() * us * 1e-6 + steps.processes * STARTUP_S
     noise = NOISE_AT_600 * math.sqrt(600 / count)
     shear, target = config.shear, config.target
     per_line = len(shear.normal_stresses) * shear.repeats
