@@ -12,8 +12,13 @@ from click.testing import CliRunner
 
 from tests.conftest import ROOT
 from tests.init_sheets import curves_sheet, jenike_sheet, line_sheet
-from yadecal.calibration.init.init_entries import VELOCITY_MARGIN, YOUNG_PER_STRESS
-from yadecal.calibration.init.init_scene import FILL
+from yadecal.calibration.init.init_entries import (
+    PRESHEAR_WINDOWS,
+    TRAVEL_SHARE,
+    VELOCITY_MARGIN,
+    YOUNG_PER_STRESS,
+)
+from yadecal.calibration.init.init_scene import ANNULAR_CORE_DIAMETERS, FILL
 from yadecal.calibration.init.init_target import BOND_PER_C, SMOOTH_SPHERES_PHI_DEG
 from yadecal.calibration.init.toml_writer import Entry, render_toml, toml_value
 from yadecal.calibration.target.lab_target import resolve_target
@@ -63,17 +68,64 @@ def test_each_shipped_lab_example_gives_a_config_that_loads_and_renders(tmp_path
     assert done.exit_code == 0, done.output
 
 
-@pytest.mark.parametrize("shape", ["rectangular", "circular"])
-def test_a_sheet_per_cell_kind_loads_with_the_smallest_astm_cell(tmp_path, shape):
+def rendered(config) -> str:
+    """The config's test script at its first normal stress: rendered and compiled, no YADE."""
+    script = render_shear_script(config, config.shear.normal_stresses[0], config.shear.seed,
+                                 mode="test")
+    compile(script, "shear.py", "exec")
+    return script
+
+
+@pytest.mark.parametrize("shape", ["rectangular", "circular", "annular"])
+def test_a_sheet_per_cell_kind_loads_and_renders_in_the_smallest_astm_cell(tmp_path, shape):
     lab = line_sheet(tmp_path / "lab.csv", 25.0, 3000.0)
     out, _ = init(tmp_path, lab, "--cell", shape, "--particles", "8000")
     config, _ = written(out)
+    rendered(config)
     box, largest = config.box, config.particles.largest_diameter()
-    assert box.shape == shape
+    assert box.shape == shape and config.particles.count <= 8000
     assert ASTM_SIDES_PER_DIAMETER <= box.narrowest() / largest < ASTM_SIDES_PER_DIAMETER + 0.5 \
         or (shape == "circular" and box.diameter == ASTM_MIN_DIAMETER)
     assert box.height / largest >= ASTM_HEIGHT_PER_DIAMETER
     assert astm_warning(config) is None
+
+
+def test_the_smallest_annulus_follows_its_stated_rules(tmp_path):
+    lab = line_sheet(tmp_path / "lab.csv", 25.0, 3000.0)
+    out, _ = init(tmp_path, lab, "--cell", "annular", "--particles", "8000")
+    config, data = written(out)
+    box, largest = config.box, config.particles.largest_diameter()
+    text = out.read_text()
+    # the core: ANNULAR_CORE_DIAMETERS largest diameters, rounded up to 0.1 mm
+    core = ANNULAR_CORE_DIAMETERS * largest
+    assert core * (1 - 1e-9) <= box.inner_diameter < core + 1e-4
+    assert f"a narrow core, {ANNULAR_CORE_DIAMETERS} largest diameters" in text
+    # the width: ASTM_SIDES_PER_DIAMETER largest diameters, the height ASTM_HEIGHT_PER_DIAMETER
+    width = (box.outer_diameter - box.inner_diameter) / 2
+    assert ASTM_SIDES_PER_DIAMETER * largest <= width < ASTM_SIDES_PER_DIAMETER * largest + 1e-4
+    assert box.height >= ASTM_HEIGHT_PER_DIAMETER * largest
+    # the count fills the annulus's volume, within the budget
+    fill = config.particles.solid_volume() / (box.area() * box.height)
+    assert config.particles.count <= 8000 and abs(fill - FILL) < 0.01
+    # the travel: TRAVEL_SHARE of the width, along the mean circumference
+    assert 0.9 * TRAVEL_SHARE * width <= config.shear.displacement <= TRAVEL_SHARE * width
+    assert "lid_bars" not in data["box"] and "radial bars" in text
+
+
+def test_a_lab_annulus_is_coarse_grained_to_the_budget(tmp_path):
+    lab = line_sheet(tmp_path / "lab.csv", 25.0, 3000.0)
+    sieve = ROOT / "campaigns/lab_example/sieve.csv"
+    out, _ = init(tmp_path, lab, "--cell", "annular", "--sieve", sieve, "--inner-diameter",
+                  "0.02", "--outer-diameter", "0.05", "--height", "0.01", "--particles", "15000")
+    config, _ = written(out)
+    box, particles = config.box, config.particles
+    assert (box.inner_diameter, box.outer_diameter, box.height) == (0.02, 0.05, 0.01)
+    assert particles.count <= 15000 and particles.size_scale > 1
+    fill = particles.solid_volume() / (box.area() * box.height)
+    assert abs(fill - FILL) < 0.02  # the annulus's volume, not a disc's
+    assert box.narrowest() / particles.largest_diameter() >= ASTM_SIDES_PER_DIAMETER
+    assert box.height / particles.largest_diameter() >= ASTM_HEIGHT_PER_DIAMETER
+    rendered(config)
 
 
 def test_the_lab_cell_is_coarse_grained_to_the_budget(tmp_path):
@@ -164,11 +216,34 @@ def test_tolerances_are_left_to_the_sheet_and_stated(tmp_path):
 
 def test_a_jenike_sheet_gives_the_jenike_procedure(tmp_path):
     lab = jenike_sheet(tmp_path / "locus.csv", 30.0, 1500.0)
-    config, _ = written(init(tmp_path, lab, "--cell", "circular")[0])
+    out, _ = init(tmp_path, lab, "--cell", "circular")
+    config, data = written(out)
     assert config.shear.procedure == "jenike"
     assert config.shear.preshear_normal_stress == 10e3
     assert config.shear.normal_stresses == (2e3, 4e3, 6e3, 8e3)
     assert config.shear.repeats == 3
+    assert "ASTM D6128" in out.read_text() and "preshear_displacement" not in data["shear"]
+
+
+def test_a_jenike_sheet_on_the_annular_cell_is_the_ring_shear_testers_procedure(tmp_path):
+    lab = jenike_sheet(tmp_path / "locus.csv", 30.0, 1500.0)
+    out, _ = init(tmp_path, lab, "--cell", "annular", "--particles", "8000")
+    config, _ = written(out)
+    shear, text = config.shear, out.read_text()
+    assert shear.procedure == "jenike" and shear.preshear_normal_stress == 10e3
+    assert "ring shear tester's procedure (ASTM D6773)" in " ".join(
+        line.lstrip("# ") for line in text.splitlines())
+    # long enough for a steady state: several windows, each a shear to failure's travel,
+    # more than the half span a split cell would allow for both together
+    assert shear.steady_window() == shear.displacement
+    assert shear.preshear_travel() == pytest.approx(PRESHEAR_WINDOWS * shear.steady_window())
+    assert shear.preshear_travel() >= 4 * shear.steady_window()
+    assert shear.preshear_travel() + shear.displacement > 0.5 * config.box.narrowest()
+    rendered(config)
+    preshear = render_shear_script(config, shear.preshear_normal_stress, shear.seed,
+                                   mode="preshear", consolidated_file="c.bin.gz",
+                                   presheared_file="p.bin.gz")
+    compile(preshear, "preshear.py", "exec")
 
 
 def test_lab_curves_set_the_travel(tmp_path):
@@ -178,9 +253,10 @@ def test_lab_curves_set_the_travel(tmp_path):
     assert config.shear.displacement == pytest.approx(0.002)
 
 
-def test_every_value_has_a_comment(tmp_path):
+@pytest.mark.parametrize("cell", [(), ("--cell", "circular"), ("--cell", "annular")])
+def test_every_value_has_a_comment(tmp_path, cell):
     lab = line_sheet(tmp_path / "lab.csv", 25.0, 3000.0)
-    lines = init(tmp_path, lab)[0].read_text().splitlines()
+    lines = init(tmp_path, lab, *cell, "--particles", "8000")[0].read_text().splitlines()
     for k, line in enumerate(lines):
         if "=" in line and not line.startswith("#") and line.split()[0] not in ("min", "max"):
             assert lines[k - 1].startswith("#"), line

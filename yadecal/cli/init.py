@@ -13,7 +13,8 @@ from yadecal.calibration.init.init_lab import InitError
 from yadecal.cli.common import InputError
 from yadecal.config import MAX_JOBS, printable
 
-_SIZES = ("length", "width", "diameter", "height", "lower_height")
+_SIZES = ("length", "width", "diameter", "inner_diameter", "outer_diameter", "height",
+          "lower_height")
 
 
 def _positive(ctx, param, value: float | None) -> float | None:
@@ -30,9 +31,15 @@ def _size(ctx, param, value: float | None) -> float | None:
     return value
 
 
+_HELP = {"inner_diameter": "The lab annulus's inner wall: its diameter, m (--cell annular).",
+         "outer_diameter": "The lab annulus's outer wall: its diameter, m (--cell annular).",
+         "height": "The lab cell's inner height, m (an annulus: its sample, floor to lid)."}
+
+
 def _size_option(name: str):
+    default = f"The lab cell's inner {name.replace('_', ' ')}, m."
     return click.option(f"--{name.replace('_', '-')}", name, type=float, callback=_size,
-                        metavar="M", help=f"The lab cell's inner {name.replace('_', ' ')}, m.")
+                        metavar="M", help=_HELP.get(name, default))
 
 
 def _options(function):
@@ -48,8 +55,10 @@ def _options(function):
 @click.option("--sieve", type=click.Path(path_type=Path), default=None,
               help="The lab's sieve table, CSV size_m,passing (docs/psd.md); without it the "
                    "spheres' size is free.")
-@click.option("--cell", "shape", type=click.Choice(("rectangular", "circular")),
-              default="rectangular", show_default=True, help="The shear cell's kind.")
+@click.option("--cell", "shape", type=click.Choice(("rectangular", "circular", "annular")),
+              default="rectangular", show_default=True,
+              help="The shear cell's kind: a split box, a circular (Jenike) cell, or a ring "
+                   "shear tester's annulus.")
 @_options
 @click.option("--particles", type=click.IntRange(1, 10**7), default=2000, show_default=True,
               help="The most spheres per test: the budget that sets the size scale.")
@@ -68,10 +77,13 @@ def init(lab, sieve, shape, particles, cores, hours, density, output, force, **c
 
     Every value carries a comment saying why it was chosen and by which rule: the normal
     stresses and repeats of the sheet; the lab's cell (--length --width --height, or
-    --diameter --height [--lower-height] with --cell circular), or else the smallest of ASTM
-    D3080's proportions; the size scale at which --particles fills it; a velocity within the
-    quasi-static bound; the parameters the target needs (friction; cohesion when the lab's c
-    is above its error; rolling resistance when its phi is beyond smooth spheres). It
+    --diameter --height [--lower-height] with --cell circular, or --inner-diameter
+    --outer-diameter --height with --cell annular), or else the smallest of ASTM D3080's
+    proportions (an annulus: across its width, round a narrow core); the size scale at which
+    --particles fills it; a velocity within the quasi-static bound; the parameters the
+    target needs (friction; cohesion when the lab's c is above its error; rolling resistance
+    when its phi is beyond smooth spheres); a Jenike sheet's procedure (on the annular cell,
+    the ring shear tester's, ASTM D6773). It
     prints the estimated cost, and with --hours what to trade. Then run
     `yadecal calibrate --plan OUTPUT`. See docs/init.md.
     """

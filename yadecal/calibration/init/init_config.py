@@ -109,7 +109,15 @@ def _sieve(path: Path | None) -> SieveTable | None:
         raise InitError(f"--sieve: {shown}: {where}: {err.message} (docs/psd.md)") from None
 
 
-_CELL_KEYS = {"rectangular": ("length", "width", "height"), "circular": ("diameter", "height")}
+_CELL_KEYS = {"rectangular": ("length", "width", "height"), "circular": ("diameter", "height"),
+              "annular": ("inner_diameter", "outer_diameter", "height")}
+_STANDARD = {"rectangular": "the smallest cell of ASTM D3080's proportions",
+             "circular": "the smallest cell of ASTM D3080's proportions",
+             "annular": "the smallest annulus of ASTM D3080's proportions across its width"}
+
+
+def _option(name: str) -> str:
+    return "--" + name.replace("_", "-")
 
 
 def given_cell(request: Request) -> BoxSection | None:
@@ -117,9 +125,14 @@ def given_cell(request: Request) -> BoxSection | None:
     sizes, keys = request.cell, _CELL_KEYS[request.shape]
     for name in sizes:
         if name not in keys and name != "lower_height":
-            raise InitError(f"--{name}: a size of the other cell kind, not of --cell "
-                            f"{request.shape}: give " + " ".join(f"--{k}" for k in keys))
+            raise InitError(f"{_option(name)}: a size of another cell kind, not of --cell "
+                            f"{request.shape}: give " + " ".join(map(_option, keys)))
     given = {name: value for name, value in sizes.items() if name in keys}
+    if "lower_height" in sizes and request.shape != "circular":
+        kind = ("the rectangular box has two equal halves" if request.shape == "rectangular"
+                else "the annular cell has no split: its sample shears under the lid's bars")
+        raise InitError(f"--lower-height: the circular cell's base ring: {kind}; remove it or "
+                        "give --cell circular")
     if not given:
         if "lower_height" in sizes:
             raise InitError("--lower-height: needs the cell's sizes: give --diameter and "
@@ -127,12 +140,13 @@ def given_cell(request: Request) -> BoxSection | None:
         return None
     missing = [name for name in keys if name not in given]
     if missing:
-        raise InitError(f"--{missing[0]}: missing: --cell {request.shape} needs "
-                        + ", ".join(f"--{k}" for k in keys) + " together (m), or none of "
-                        "them for the smallest cell of ASTM D3080's proportions")
-    if "lower_height" in sizes and request.shape != "circular":
-        raise InitError("--lower-height: the circular cell's base ring: the rectangular box "
-                        "has two equal halves; remove it or give --cell circular")
+        raise InitError(f"{_option(missing[0])}: missing: --cell {request.shape} needs "
+                        + ", ".join(map(_option, keys)) + " together (m), or none of them "
+                        f"for {_STANDARD[request.shape]}")
+    if request.shape == "annular" and given["inner_diameter"] >= given["outer_diameter"]:
+        raise InitError(f"--inner-diameter: {given['inner_diameter']:g} m is not less than "
+                        f"--outer-diameter ({given['outer_diameter']:g} m): the annulus lies "
+                        "between the two walls, the inner one the smaller")
     return BoxSection(shape=request.shape, **given, lower_height=sizes.get("lower_height"))
 
 

@@ -7,7 +7,12 @@ from __future__ import annotations
 import math
 
 from yadecal.calibration.init.init_lab import LabFacts
-from yadecal.calibration.init.init_scene import FILL, REFERENCE_RADIUS, Scene
+from yadecal.calibration.init.init_scene import (
+    ANNULAR_CORE_DIAMETERS,
+    FILL,
+    REFERENCE_RADIUS,
+    Scene,
+)
 from yadecal.calibration.init.toml_writer import Entry
 from yadecal.config import (
     _MAX_FILL,
@@ -16,6 +21,7 @@ from yadecal.config import (
     ASTM_SIDES_PER_DIAMETER,
     DEFAULT_RADIUS_REL_FUZZ,
 )
+from yadecal.config.scene_sections import DEFAULT_BARS
 from yadecal.sim.analysis import SHEAR_BAND_DIAMETERS
 from yadecal.sim.runner import QUASI_STATIC_BOUND
 
@@ -26,6 +32,10 @@ YOUNG = 5e7  # Pa: the shipped scenes' contact modulus
 YOUNG_PER_STRESS = YOUNG / 40e3  # ... at their highest normal stress, 40 kPa: kept above it
 TRAVEL_SHARE = 0.10  # of the span: direct shear tests stop at 10-20% of it (config/cross_checks.py)
 LAB_TRAVEL_MOST = 0.45  # of the span: a lab curve's travel, within the config's half
+# The annular cell's travel is unlimited (its trough turns): a lab curve's is kept to a few
+# turns of the mean circumference, and its pre-shear is this many steadiness windows long.
+ANNULAR_TURNS_MOST = 3
+PRESHEAR_WINDOWS = 8
 
 
 def _digits(value: float, down: bool = False) -> float:
@@ -38,12 +48,14 @@ def _digits(value: float, down: bool = False) -> float:
 
 def box_entries(scene: Scene, shape: str) -> list[Entry]:
     box = scene.box
+    entries = [Entry("shape", shape, f"--cell {shape}")]
+    if box.annular:
+        return entries + _annulus_entries(scene)
     why = ("the lab's cell, as given" if scene.lab_cell else
            f"the smallest cell of ASTM D3080's proportions for the largest sphere "
            f"({scene.sizes.largest * scene.scale * 1e3:.3g} mm): {ASTM_SIDES_PER_DIAMETER} "
            f"largest diameters across (a circular cell at least 50 mm), "
            f"{ASTM_HEIGHT_PER_DIAMETER} high, rounded up to 0.1 mm")
-    entries = [Entry("shape", shape, f"--cell {shape}")]
     keys = ("diameter",) if box.circular else ("length", "width")
     entries += [Entry(key, getattr(box, key), f"m; {why}" if key != "width" else "m; as length")
                 for key in keys]
@@ -53,9 +65,36 @@ def box_entries(scene: Scene, shape: str) -> list[Entry]:
     return entries
 
 
+def _annulus_entries(scene: Scene) -> list[Entry]:
+    """The ring shear tester's annulus: the lab's, or the smallest of ASTM D3080's
+    proportions across its width (the config's ASTM warning asks them of the annulus)."""
+    box, largest = scene.box, scene.sizes.largest * scene.scale
+    bars = Entry("lid_bars", None, f"lid_bars, floor_bars and their heights left out: "
+                 f"{DEFAULT_BARS} radial bars under the lid and {DEFAULT_BARS} on the floor, "
+                 "each one largest diameter high (the config's defaults)")
+    if scene.lab_cell:
+        return [Entry("inner_diameter", box.inner_diameter, "m; the lab's annulus, as given"),
+                Entry("outer_diameter", box.outer_diameter, "m; as given"),
+                Entry("height", box.height, "m; the sample from floor to lid, as given"), bars]
+    return [
+        Entry("inner_diameter", box.inner_diameter, f"m; a narrow core, "
+              f"{ANNULAR_CORE_DIAMETERS} largest diameters (the largest sphere: "
+              f"{largest * 1e3:.3g} mm): the smallest annulus, as the core adds volume and no "
+              "width; rounded up to 0.1 mm"),
+        Entry("outer_diameter", box.outer_diameter, f"m; the core and twice the annulus's "
+              f"width, {ASTM_SIDES_PER_DIAMETER} largest diameters across it (ASTM D3080's "
+              "proportions, which the config's ASTM warning asks of the annulus), rounded up "
+              "to 0.1 mm"),
+        Entry("height", box.height, f"m; the sample from floor to lid, "
+              f"{ASTM_HEIGHT_PER_DIAMETER} largest diameters (ASTM D3080), rounded up to 0.1 "
+              "mm"),
+        bars]
+
+
 def particles_entries(scene: Scene, psd_file: str | None, density: float) -> list[Entry]:
+    across = "the annulus" if scene.box.annular else "the cell's narrowest size"
     size = (f"the largest scaled sphere, {scene.sizes.largest * scene.scale * 1e3:.3g} mm, is "
-            f"{scene.sides():.1f} diameters across the cell's narrowest size and "
+            f"{scene.sides():.1f} diameters across {across} and "
             f"{scene.heights():.1f} high (ASTM D3080: at least {ASTM_SIDES_PER_DIAMETER} "
             f"and {ASTM_HEIGHT_PER_DIAMETER})")
     entries = [Entry("count", scene.count,
@@ -110,14 +149,40 @@ def shear_entries(facts: LabFacts, scene: Scene, density: float) -> list[Entry]:
                Entry("repeats", facts.repeats, "the lab's samples per normal stress" if jenike
                      else "the lab's tests per normal stress, on average")]
     if jenike:
-        entries += [Entry("procedure", "jenike", "the lab file is a Jenike sheet (ASTM D6128)"),
+        entries += [_procedure(scene),
                     Entry("preshear_normal_stress", float(f"{facts.preshear_pa:.6g}"),
                           "Pa; the mean of the sheet's pre-shear rows")]
-    entries += [_velocity(scene, min(stresses), density), _travel(facts, scene, jenike),
-                Entry("damping", 0.2, "YADE's numerical damping: the config's default"),
+    travel = _travel(facts, scene, jenike)
+    entries += [_velocity(scene, min(stresses), density), travel]
+    if jenike and scene.box.annular:
+        entries += _preshear(scene, travel.value)
+    entries += [Entry("damping", 0.2, "YADE's numerical damping: the config's default"),
                 Entry("timestep_safety", 0.5, "timestep = 0.5 x PWaveTimeStep(): the config's "
                       "default, the margin every measured scene ran at")]
     return entries
+
+
+def _procedure(scene: Scene) -> Entry:
+    if not scene.box.annular:
+        return Entry("procedure", "jenike", "the lab file is a Jenike sheet (ASTM D6128)")
+    return Entry("procedure", "jenike", "the lab file is a yield-locus sheet, and on the "
+                 "annular cell this is the ring shear tester's procedure (ASTM D6773): each "
+                 "seed pre-sheared to a steady state at preshear_normal_stress, then each "
+                 "lower normal stress sheared to failure from it (docs/jenike.md)")
+
+
+def _preshear(scene: Scene, shear: float) -> list[Entry]:
+    """The ring shear tester's pre-shear: its trough turns on until the shear stress is
+    steady, unlimited by any wall, so the travel is that of several steadiness windows."""
+    window = shear
+    longest = float(f"{PRESHEAR_WINDOWS * window:.3g}")  # the window has two digits
+    turns = longest / scene.box.span()
+    return [Entry("preshear_window", window, "m; each window of the steadiness test as long as "
+                  "a shear to failure, so that its mean shear stress averages over as much"),
+            Entry("preshear_displacement", longest, f"m; the longest pre-shear, "
+                  f"{PRESHEAR_WINDOWS} windows ({turns:.2g} of a turn of the mean "
+                  "circumference): it ends once its last two windows agree, so from the "
+                  "second window on; no half-span rule caps it on the turning trough")]
 
 
 def _velocity(scene: Scene, lowest: float, density: float) -> Entry:
@@ -133,12 +198,22 @@ def _velocity(scene: Scene, lowest: float, density: float) -> Entry:
 
 
 def _travel(facts: LabFacts, scene: Scene, jenike: bool) -> Entry:
-    span = scene.box.span()
+    span, annular = scene.box.span(), scene.box.annular
     if facts.travel_m is not None:
-        travel = _digits(min(facts.travel_m, LAB_TRAVEL_MOST * span), down=True)
+        most = ANNULAR_TURNS_MOST * span if annular else LAB_TRAVEL_MOST * span
+        travel = _digits(min(facts.travel_m, most), down=True)
+        limit = (f"at most {ANNULAR_TURNS_MOST} turns of the mean circumference (the trough "
+                 "turns: no half-span rule)" if annular else
+                 f"at most {LAB_TRAVEL_MOST:.0%} of the cell's span")
         return Entry("displacement", travel, "m; the lab curves' median travel (their residual "
-                     "is the mean over its last 20%, so the same travel), at most "
-                     f"{LAB_TRAVEL_MOST:.0%} of the cell's span")
+                     f"is the mean over its last 20%, so the same travel), {limit}")
+    if annular:  # the split cells' rule across the annulus: the same travel in diameters
+        width, largest = scene.box.narrowest(), scene.sizes.largest * scene.scale
+        travel = _digits(TRAVEL_SHARE * width, down=True)
+        return Entry("displacement", travel, f"m along the mean circumference; "
+                     f"{TRAVEL_SHARE:.0%} of the annulus's width, as the split cells' "
+                     f"{TRAVEL_SHARE:.0%} of their span ({travel / largest:.2g} x the largest "
+                     "diameter: past the peak); the trough turns, so no half-span rule")
     travel = _digits(TRAVEL_SHARE * span, down=True)
     what = ("each shear to failure; the pre-shear travels as much" if jenike else
             "direct shear tests stop at 10-20% of it")

@@ -1,6 +1,7 @@
 """The scene `yadecal init` chooses: the cell, the spheres' size (or coarse-graining factor)
 and count, each by the rules the config already checks (config/: the fill range, ASTM
-D3080's proportions), so the written config passes them by construction."""
+D3080's proportions, across an annulus's width for the annular cell), so the written config
+passes them by construction."""
 
 from __future__ import annotations
 
@@ -23,6 +24,9 @@ FILL = (_MIN_FILL + _MAX_FILL) / 2  # midway: the count can move either way and 
 REFERENCE_RADIUS = 0.001  # m: the shipped scenes' spheres (campaigns/tiny.toml, astm.toml)
 _GRID = 1e-4  # m: a chosen cell's sizes are rounded up to a tenth of a millimetre
 _MARGIN = 1.001  # so that a size exactly on the grid still rounds above the proportion
+# The smallest annulus's core, in largest diameters: a narrow one (the core adds volume and no
+# width; campaigns/tiny_annular.toml's is 1.8), wide enough for the inner wall's staves.
+ANNULAR_CORE_DIAMETERS = 2
 
 
 @dataclass(frozen=True)
@@ -94,13 +98,26 @@ def _round_scale(scale: float) -> float:
 
 def smallest_cell(shape: str, largest: float) -> BoxSection:
     """The smallest cell of ASTM D3080's proportions for spheres up to `largest` m: sides of
-    ASTM_SIDES_PER_DIAMETER of them (a circular cell at least ASTM_MIN_DIAMETER across), a
-    height of ASTM_HEIGHT_PER_DIAMETER."""
+    ASTM_SIDES_PER_DIAMETER of them (a circular cell at least ASTM_MIN_DIAMETER across; an
+    annulus that wide round a core of ANNULAR_CORE_DIAMETERS), a height of
+    ASTM_HEIGHT_PER_DIAMETER."""
     side = _up(ASTM_SIDES_PER_DIAMETER * largest * _MARGIN)
     height = _up(ASTM_HEIGHT_PER_DIAMETER * largest * _MARGIN)
     if shape == "circular":
         return BoxSection(shape=shape, diameter=max(side, ASTM_MIN_DIAMETER), height=height)
+    if shape == "annular":
+        core = _up(ANNULAR_CORE_DIAMETERS * largest)
+        return BoxSection(shape=shape, inner_diameter=core,
+                          outer_diameter=round(core + 2.0 * side, 7), height=height)
     return BoxSection(shape=shape, length=side, width=side, height=height)
+
+
+def proportions(shape: str) -> str:
+    """ASTM's proportions for a cell kind, in words."""
+    if shape == "annular":
+        return (f"an annulus {ASTM_SIDES_PER_DIAMETER} largest diameters wide round a core of "
+                f"{ANNULAR_CORE_DIAMETERS}, {ASTM_HEIGHT_PER_DIAMETER} high")
+    return f"{ASTM_SIDES_PER_DIAMETER} largest diameters across, {ASTM_HEIGHT_PER_DIAMETER} high"
 
 
 def choose_scene(shape: str, cell: BoxSection | None, sizes: Sizes, budget: int) -> Scene:
@@ -118,9 +135,9 @@ def choose_scene(shape: str, cell: BoxSection | None, sizes: Sizes, budget: int)
         if scene.count <= budget:
             return scene
     raise InitError(f"--particles: {budget} spheres cannot fill a cell of ASTM D3080's "
-                    f"proportions ({ASTM_SIDES_PER_DIAMETER} largest diameters across, "
-                    f"{ASTM_HEIGHT_PER_DIAMETER} high) at a solid fraction of {FILL:.2f} at any "
-                    f"size scale: it takes {scene.count}; raise --particles to {scene.count}")
+                    f"proportions ({proportions(shape)}) at a solid fraction of {FILL:.2f} at "
+                    f"any size scale: it takes {scene.count}; raise --particles to "
+                    f"{scene.count}")
 
 
 def _in_smallest_cell(shape: str, sizes: Sizes, scale: float) -> Scene:
@@ -138,17 +155,18 @@ def _in_lab_cell(box: BoxSection, sizes: Sizes, budget: int) -> Scene:
     most = min(box.narrowest() / ASTM_SIDES_PER_DIAMETER,
                box.height / ASTM_HEIGHT_PER_DIAMETER) / sizes.largest
     if scale > most:
+        across = "the annulus's width" if box.annular else "the cell's narrowest size"
         if most < 1.0 and sizes.table is not None:
             raise InitError(f"--sieve: its largest size, {sizes.largest:g} m, is more than "
-                            f"1/{ASTM_SIDES_PER_DIAMETER} of the cell's narrowest size or "
+                            f"1/{ASTM_SIDES_PER_DIAMETER} of {across} or "
                             f"1/{ASTM_HEIGHT_PER_DIAMETER} of its height at scale 1 already: "
                             "give the cell's real sizes (in m), or a larger cell")
         least = math.ceil(at_one / most**3 * 1.01)
         raise InitError(f"--particles: {budget} spheres fill this cell only as spheres "
                         f"{scale:g} times the {'sieve' if sizes.table else 'reference'} size, "
-                        f"fewer than {ASTM_SIDES_PER_DIAMETER} largest diameters across or "
-                        f"{ASTM_HEIGHT_PER_DIAMETER} high (ASTM D3080): raise --particles to "
-                        f"at least {least}, or give a smaller cell")
+                        f"fewer than {ASTM_SIDES_PER_DIAMETER} largest diameters across "
+                        f"{across} or {ASTM_HEIGHT_PER_DIAMETER} high (ASTM D3080): raise "
+                        f"--particles to at least {least}, or give a smaller cell")
     count = min(_count(box, sizes, scale), budget)
     return Scene(box, sizes, scale, count, lab_cell=True)
 
