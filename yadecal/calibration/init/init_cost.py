@@ -25,8 +25,8 @@ from yadecal.sim.scripts import GRAVITY, Protocol
 # init_cost.py's: 0.41 us at 1,853 spheres (results/init_cost.md, the README's reading of its
 # run stores: 108 s for 143,000 consolidation and shear steps, start-up included; no bonds,
 # an AMD EPYC), 0.46 of step_cost's there. Not a bonded and an unbonded figure: in one run
-# (results/scaling_astm.md) the consolidation, before any bond forms, cost what the bonded
-# shear did per particle-step (0.98 and 0.97 us at 1,500 spheres, 1.37 and 1.80 at 5,000,
+# (results/scaling_astm.md) the consolidation, before any bond forms, cost 0.76-1.01 of the
+# bonded shear per particle-step (0.98 and 0.97 us at 1,500 spheres, 1.37 and 1.80 at 5,000,
 # 2.13 and 2.29 at 10,000), so the 2.2x between the two is the machines' and the scenes'.
 # circular_cell.py, on init_cost's machine, measured 0.39-0.40 us for 440 spheres
 # (results/circular_cell.md): held below the counts measured.
