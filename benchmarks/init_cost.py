@@ -1,13 +1,18 @@
 """The cost `yadecal init` estimates against the measured cost of the same scene (issue 44).
 
-For each particle budget, `yadecal init` writes a config from campaigns/lab_example's lab
-sheet and sieve table; then the config's pilot line (every normal stress x repeat, at the
-start point, as `calibrate --plan` measures first) runs through `yadecal shear` on --jobs
-processes. The measured core-seconds per test (the line's wall time x jobs / its tests)
-over the estimate's seconds per test is reported per size, and the ratio's median and
-min-max over the sizes. Real YADE, about an hour at the default sizes on 2 cores:
+For each cell of --cells (a square box's side and height, m, given to init as --length
+--width --height: a budget alone gives the smallest ASTM cell whatever its size, and so one
+scene), `yadecal init` writes a config from campaigns/lab_example's lab sheet and sieve
+table, the spheres at the sieve's own size as far as --particles allows; then the config's
+pilot line (every normal stress x repeat, at the start point, as `calibrate --plan`
+measures first) runs through `yadecal shear` on --jobs processes. The measured core-seconds
+per test (the line's wall time x jobs / its tests) over the estimate's seconds per test is
+reported per size, and the ratio's median and min-max over the sizes. Real YADE; the
+default cells hold about 1,850, 3,700 and 7,400 spheres, and the estimate puts their three
+lines at about 1 h 40 min on 2 cores (init prints each one's):
 
-    python3 -m benchmarks.init_cost [--counts 2000,4000,8000] [--jobs 2]
+    python3 -m benchmarks.init_cost [--cells 0.0101x0.0061,0.0127x0.0077,0.016x0.0097]
+        [--particles 20000] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -18,10 +23,27 @@ import time
 from pathlib import Path
 
 from benchmarks import benchlib
-from yadecal.calibration.init.init_config import Request, initialise
+from yadecal.calibration.init.init_config import Request, Written, initialise
 
 ROOT = Path(__file__).resolve().parent.parent
 LAB = ROOT / "campaigns" / "lab_example"
+# side x height, m: the smallest ASTM cell of the sieve's 1 mm (init's own choice), then
+# about twice and four times its volume, the proportions kept
+CELLS = "0.0101x0.0061,0.0127x0.0077,0.016x0.0097"
+
+
+def cells(text: str) -> list[tuple[float, float]]:
+    """--cells: comma-separated SIDExHEIGHT, m."""
+    return [tuple(float(v) for v in cell.split("x")) for cell in text.split(",")]
+
+
+def write_config(side: float, height: float, budget: int, jobs: int, path: Path) -> Written:
+    """init's config for the lab example in a square box of `side` x `height` m."""
+    written = initialise(Request(LAB / "lab_tests.csv", LAB / "sieve.csv", "rectangular",
+                                 {"length": side, "width": side, "height": height}, budget,
+                                 jobs, None, path, 2600.0))
+    path.write_text(written.text, encoding="utf-8")
+    return written
 
 
 def _measure(config: Path, out: Path, jobs: int) -> tuple[float, int]:
@@ -36,22 +58,22 @@ def _measure(config: Path, out: Path, jobs: int) -> tuple[float, int]:
 
 def main() -> None:
     p = benchlib.parser(__doc__.splitlines()[0])
-    p.add_argument("--counts", default="2000,4000,8000", help="particle budgets")
+    p.add_argument("--cells", default=CELLS, help="SIDExHEIGHT of each square box, m")
+    p.add_argument("--particles", type=int, default=20_000,
+                   help="init's budget: above every cell's count, so the sieve's own size")
     p.add_argument("--jobs", type=int, default=2)
     args = p.parse_args()
-    counts = [2000] if args.quick else [int(c) for c in args.counts.split(",")]
+    sizes = cells(args.cells)[:1] if args.quick else cells(args.cells)
     info = benchlib.machine()
     rows = []
     with benchlib.workdir(args, "init_cost") as work:
-        for count in counts:
-            config = work / f"init_{count}.toml"
-            written = initialise(Request(LAB / "lab_tests.csv", LAB / "sieve.csv",
-                                         "rectangular", {}, count, args.jobs, None, config,
-                                         2600.0))
-            config.write_text(written.text)
-            wall, tests = _measure(config, work / f"line_{count}", args.jobs)
+        for side, height in sizes:
+            name = f"{side * 1e3:g}x{height * 1e3:g}mm"
+            config = work / f"init_{name}.toml"
+            written = write_config(side, height, args.particles, args.jobs, config)
+            wall, tests = _measure(config, work / f"line_{name}", args.jobs)
             measured = wall * args.jobs / tests
-            rows.append({"budget": count, "spheres": written.cost.count, "tests": tests,
+            rows.append({"cell_mm": name, "spheres": written.cost.count, "tests": tests,
                          "estimate_s": written.cost.seconds_per_test,
                          "measured_s": measured,
                          "ratio": measured / written.cost.seconds_per_test})
@@ -67,6 +89,7 @@ def _save(args, info: dict, rows: list[dict]) -> None:
     report.add("Ratio measured / estimate",
                f"median {benchlib.median(ratios):.2f}, min-max {low:.2f}-{high:.2f}")
     report.save({"rows": rows})
+
 
 if __name__ == "__main__":
     main()

@@ -9,6 +9,7 @@ from dataclasses import replace
 
 import pytest
 
+from benchmarks import init_cost as benchmark
 from tests.conftest import ROOT
 from tests.init_sheets import jenike_sheet
 from yadecal.calibration.init.init_config import Request, initialise
@@ -86,3 +87,18 @@ def test_a_jenike_test_shares_its_seed_s_consolidation_and_pre_shear(tmp_path):
         (shear.displacement + shear.preshear_travel() / stresses) * per_metre)
     assert steps.processes == 1 + 3 / stresses  # the test; the seed's sample, consolidation
     assert "shearing" in written.messages[0]   # and pre-shear
+
+
+def test_the_benchmark_writes_a_config_per_cell_size(tmp_path):
+    sizes = benchmark.cells(benchmark.CELLS)
+    counts = []
+    for side, height in sizes:
+        path = tmp_path / f"{side}.toml"
+        written = benchmark.write_config(side, height, 20_000, 2, path)
+        config = load_config(path)
+        assert (config.box.length, config.box.height) == (side, height)
+        assert config.particles.size_scale == 1.0  # the sieve's own size: the budget is above
+        counts.append(config.particles.count)
+        assert written.cost.count == config.particles.count
+    assert counts[0] == MEASURED_AT  # the scene measured so far, then larger ones
+    assert len(set(counts)) == len(sizes) >= 2 and counts == sorted(counts)
