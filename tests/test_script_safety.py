@@ -95,7 +95,6 @@ LOWER_HEIGHT_ONLY = {"HALF", "GROOVE_DEPTH", "GROOVE_TEETH"}
 # fills in layers and loads the lid.
 TAMPED = {"method": "tamp", "tamp_stress": 5e3}
 PROCEDURES = {"direct": {}, "jenike": {"procedure": "jenike", "preshear_normal_stress": 4e4}}
-# The annular cell cannot tamp: its scripts are checked pluviated, which fills in layers.
 PLUVIATED = {"method": "pluviate", "drop_height": 0.05}
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -517,6 +516,7 @@ def _every_script() -> dict[str, str]:
         "annular": annular_config(),
         "annular_jenike": annular_config(shear=PROCEDURES["jenike"]),
         "annular_pluviated": annular_config(preparation=PLUVIATED),
+        "annular_tamped": annular_config(preparation=TAMPED),
         "annular_sieve": annular_config(particles={"radius": None, "radius_rel_fuzz": None,
                                                    "count": 800,
                                                    "psd_sizes_m": [0.0014, 0.0018, 0.0022],
@@ -586,13 +586,12 @@ ANNULAR_PART = "cell_annular.py.j2"
 
 @pytest.mark.parametrize("hostile", HOSTILE[:8], ids=range(8))
 def test_a_hostile_value_everywhere_stays_a_constant_in_the_annular_cell_too(hostile):
-    """The annular part's config values as hostile strings, filled in layers as the tamped
-    scripts above are (the annular cell cannot tamp): the script has the benign one's
-    structure."""
+    """The annular part's config values as hostile strings, tamped as the scripts above are
+    (its lid's bars move with the tamping lid): the script has the benign one's structure."""
     columns = [hostile] * len(force_log_columns("annular"))
     assigned = _hostile_cell_script(
-        annular_config(preparation=PLUVIATED), ANNULAR_PART, hostile, log_columns=columns,
-        preparation=_Everything(hostile, {"method": PLUVIATED["method"]}))
+        annular_config(preparation=TAMPED), ANNULAR_PART, hostile, log_columns=columns,
+        preparation=_Everything(hostile, {"method": TAMPED["method"]}))
     for name in ("HEIGHT", "COUNT", "LAYERS", "DROP_SPEED"):
         assert ast.literal_eval(assigned[name]) == hostile, name
     assert ast.literal_eval(assigned["LOG_COLUMNS"]) == columns

@@ -14,7 +14,7 @@ _MIN_SAMPLE_PER_DIAMETER = 2  # of sample between the lid's bars and the floor's
 
 def check_annulus(config: Config) -> None:
     """The bar keys only on an annular cell; on one, an inner wall inside the outer and none
-    of what it has no use for (a split, grooves, tamping)."""
+    of what it has no use for (a split, grooves)."""
     box = config.box
     if not box.annular:
         for name in BAR_KEYS:
@@ -34,10 +34,6 @@ def check_annulus(config: Config) -> None:
             raise _Invalid(f"walls.{name}", "an annular cell's floor and lid grip the sample "
                            "with their bars (box.floor_bars, box.lid_bars), not grooves: "
                            "remove walls.groove_pitch and walls.groove_depth")
-    if config.preparation.method == "tamp":
-        raise _Invalid("preparation.method", "an annular cell cannot tamp yet: the tamping "
-                       'lid would leave its bars behind in each layer; use "pour" or '
-                       '"pluviate"')
 
 
 def check_turns(config: Config) -> None:
