@@ -61,7 +61,7 @@ class PreparationSection:
             "`drop_height`, a sieve's rainfall (ASTM D4253-type pluviation: a lower "
             "intensity and a higher fall pack denser); "
             '`"tamp"`: `layers` settled one at a time, each pressed by the lid to '
-            "`tamp_stress` (a lab's tamped or rodded layers; not in an annular cell yet)")
+            "`tamp_stress` (a lab's tamped or rodded layers)")
     friction_deg: float | None = key(
         Number(0, 89), None, unit="deg", default_doc="`material.friction_deg`",
         doc="particle friction while the sample is filled and settled: lower fills denser; "
