@@ -7,16 +7,19 @@
   seed: the cost of its yield locus in core-seconds (the consolidation, the pre-shear, and
   each point's unloading and shear; the fill is apart) and its locus values; per cell the
   mean with a 95% t interval, and the annular cell's difference from the circular one.
-- **hidden**: a hidden-target calibration of friction and cohesion on the annular cell:
-  the truth's locus (friction 25 deg, cohesion 5e4 Pa, seeds 101-102) is made by yadecal,
+- **hidden**: a hidden-target calibration of friction and cohesion on the annular cell
+  (`--hidden-scene astm`, or `tiny`: campaigns/tiny_annular.toml's 480 spheres, a check of
+  the calibrator and not of a material): the truth's locus (friction 25 deg, cohesion 5e4
+  Pa, seeds from 101) is made by yadecal,
   its phi_lin, c, sigma_c and ffc with their standard errors become the target, and
-  `yadecal calibrate` starts from friction 18 deg, cohesion 2e4 Pa on seeds 1-2.
+  `yadecal calibrate` starts from friction 18 deg, cohesion 2e4 Pa on seeds from 1.
 
 Every run goes into DIR/NAME (`--store DIR`, kept): a second run reuses every finished test,
 and the calibration resumes from its journal, so the benchmark continues where it stopped;
 the report is rewritten after each step.
 
     python3 -m benchmarks.ring_shear [--store DIR] [--seeds 3] [--parts locus,hidden]
+        [--hidden-scene astm|tiny] [--hidden-seeds 2] [--budget 40]
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import statistics
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 from benchmarks import benchlib
@@ -139,18 +143,34 @@ def _values(cell: dict, key: str) -> list[float]:
     return [row[key] for row in cell["per_seed"].values() if row.get(key) is not None]
 
 
-def hidden_part(store: Path, jobs: int, budget: int, report: dict) -> None:
-    truth_data = cell_data("annular", 2, seed=101)
+def hidden_scene(scene: str, seeds: int, seed: int) -> dict:
+    """The hidden-target calibration's scene: the locus part's ASTM annulus, or
+    campaigns/tiny_annular.toml's 480 spheres with the same material and procedure (a check
+    of the calibrator through the ring cell's noise, not a material's calibration)."""
+    if scene == "astm":
+        return cell_data("annular", seeds, seed)
+    data = tomllib.loads((benchlib.CAMPAIGNS / "tiny_annular.toml").read_text())
+    data["material"] |= MATERIAL
+    data["shear"] |= PROCEDURE | {"repeats": seeds, "seed": seed, "displacement": 0.004,
+                                  "preshear_displacement": 0.03, "preshear_window": 0.005,
+                                  "preshear_tolerance": 0.25, "log_points": 50}
+    return data
+
+
+def hidden_part(store: Path, scene: str, seeds: int, jobs: int, budget: int,
+                report: dict) -> None:
+    truth_data = hidden_scene(scene, seeds, seed=101)
     truth_data["shear"] |= {"stop_after_peak": True}   # as the calibration's lines
     truth_config = write_toml(store / "hidden_truth.toml", truth_data)
     truth_out = store / "hidden_truth"
     _yadecal("shear", str(truth_config), "--out", str(truth_out), "--jobs", str(jobs))
     truth = json.loads((truth_out / "yield_locus.json").read_text())
-    report["hidden"] = {"truth_parameters": {"friction_deg": MATERIAL["friction_deg"],
+    report["hidden"] = {"scene": scene, "seeds": seeds,
+                        "truth_parameters": {"friction_deg": MATERIAL["friction_deg"],
                                              "cohesion": MATERIAL["normal_cohesion"]},
                         "truth_locus": {k: truth.get(k) for k in LOCUS_VALUES}}
     log(f"truth: sigma_c {truth['sigma_c_pa']:.0f} Pa, ffc {truth['ffc']:.2f}")
-    data = cell_data("annular", 2, seed=1)
+    data = hidden_scene(scene, seeds, seed=1)
     data["material"] |= {"friction_deg": 18.0, "normal_cohesion": 2e4, "shear_cohesion": 2e4}
     data["shear"] |= {"stop_after_peak": True}   # the peak locus only: shears stop early
     se = {k: truth.get(f"{k}_se") or 0.0 for k in ("phi_lin_deg", "c_pa", "sigma_c_pa", "ffc")}
@@ -190,6 +210,10 @@ def main() -> None:
     p.add_argument("--seeds", type=int, default=3, help="seeds per cell in the locus part")
     p.add_argument("--parts", default="locus,hidden", help="which parts, comma-separated")
     p.add_argument("--budget", type=int, default=40, help="the calibration's max_simulations")
+    p.add_argument("--hidden-scene", choices=("astm", "tiny"), default="astm",
+                   help="the hidden-target calibration's scene (tiny: 480 spheres, below "
+                        "ASTM's proportions: a check of the calibrator, not of a material)")
+    p.add_argument("--hidden-seeds", type=int, default=2, help="seeds of each line there")
     p.add_argument("--jobs", type=int, default=2)
     args = p.parse_args()
     if args.quick:
@@ -203,7 +227,8 @@ def main() -> None:
         locus_part(args.store, args.seeds, args.jobs, found)
         report.save(found)
     if "hidden" in parts:
-        hidden_part(args.store, args.jobs, args.budget, found)
+        hidden_part(args.store, args.hidden_scene, args.hidden_seeds, args.jobs, args.budget,
+                    found)
         report.save(found)
     report.add("results", "```json\n" + json.dumps(found, indent=1) + "\n```")
     report.save(found)
