@@ -7,8 +7,10 @@ and a Jinja part, `templates/cell_KIND.py.j2`, whose macros render what the shar
 `templates/shear_test.py.j2` ask of a cell: its dimensions, nominal area and shear plane, its
 walls and how they are built, the ring's shift, what counts as outside, the pouring cloud, the
 lid's place, the lips' forces, the sheared area and the interior (one largest diameter
-inside the walls). Adding a kind touches KINDS, its module
-and its part (docs/architecture.md).
+inside the walls). A cell that turns its driven part (the annular one: `turns`, and
+`lid_bars` for bars that move with the lid) renders its engine, its shear force from the
+lid's torque and the functions drive() and travelled() in their place. Adding a kind
+touches KINDS, its module and its part (docs/architecture.md).
 """
 
 from __future__ import annotations
