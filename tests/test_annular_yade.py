@@ -13,9 +13,7 @@ import tomllib
 import pytest
 
 from tests.conftest import ROOT, yadecal_ok
-from tests.test_card_yade import MATERIAL_ATTRIBUTES, SCENE
-from tests.test_circular_yade import results
-from yadecal.sim.engine import find_engine, run_script
+from tests.test_circular_yade import calibration_card_loads, results
 from yadecal.testing.config_files import write_toml
 
 pytestmark = pytest.mark.yade
@@ -96,27 +94,4 @@ def test_one_sample_gives_a_yield_locus_from_a_steady_preshear(locus):
 
 
 def test_a_calibration_runs_on_it_and_its_card_loads_in_a_fresh_scene(tmp_path):
-    # cohesion alone, its target the line at its start: the run measures and ends there
-    data = annular_data()
-    data["shear"]["normal_stresses"] = [10e3, 20e3, 30e3, 40e3]
-    data["material"] |= {"normal_cohesion": 1e5, "shear_cohesion": 1e5}
-    data["target"] = {"phi_deg": 30.0, "c_pa": 2000.0, "phi_tol_deg": 15.0, "c_tol_pa": 6000.0}
-    data["calibration"] = {"method": "joint", "max_simulations": 24,
-                           "parameters": {"cohesion": {"start": 1e5, "min": 0.0, "max": 1e6}}}
-    config = write_toml(tmp_path / "calibrate.toml", data)
-    out = tmp_path / "out"
-    done = yadecal_ok("calibrate", config, "--out", out, "-j", "2")
-    report = json.loads((out / "calibration.json").read_text())
-    assert report["status"] == "CONVERGED", done.stdout
-    assert report["n_simulations"] <= 24
-    scene = tmp_path / "scene"
-    scene.mkdir()
-    script = scene / "scene.py"
-    script.write_text(SCENE.format(card_dir=str(out), attributes=MATERIAL_ATTRIBUTES))
-    run = run_script(find_engine("yade"), script, 1, 300.0)
-    assert run.exit_code == 0, (scene / "stderr.txt").read_text()[-3000:]
-    found = json.loads((scene / "found.json").read_text())
-    card = json.loads((out / "material.json").read_text())
-    particle = card["yade"]["particle_material"]
-    assert found["particle"] == {a: particle[a] for a in MATERIAL_ATTRIBUTES}
-    assert found["particle"]["normalCohesion"] == report["parameters"]["cohesion"]
+    calibration_card_loads(tmp_path, annular_data())

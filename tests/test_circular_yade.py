@@ -98,8 +98,12 @@ def test_a_jenike_yield_locus_comes_out(locus):
 
 
 def test_a_calibration_runs_on_it_and_its_card_loads_in_a_fresh_scene(tmp_path):
-    # cohesion alone, its target the line at its start: the run measures and ends there
-    data = circular_data()
+    calibration_card_loads(tmp_path, circular_data())
+
+
+def calibration_card_loads(tmp_path, data: dict) -> None:
+    """A cell's scene calibrated in cohesion alone, its target the line at its start (the run
+    measures and ends there): CONVERGED, and its material.py loads in a fresh YADE scene."""
     data["shear"]["normal_stresses"] = [10e3, 20e3, 30e3, 40e3]
     data["material"] |= {"normal_cohesion": 1e5, "shear_cohesion": 1e5}
     data["target"] = {"phi_deg": 30.0, "c_pa": 2000.0, "phi_tol_deg": 15.0, "c_tol_pa": 6000.0}
