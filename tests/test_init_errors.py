@@ -79,6 +79,16 @@ CASES = {  # name: (lab maker, extra arguments, what the line names)
     "outer diameter not finite": (_good, ["--cell", "annular", "--inner-diameter", "0.01",
                                           "--outer-diameter", "nan", "--height", "0.02"],
                                   "--outer-diameter"),
+    "first look below the least the config accepts": (_good, ["--particles", "100",
+                                                              "--first-look"], "--particles"),
+    "first look at an annulus below its least": (_good, ["--cell", "annular", "--particles",
+                                                         "400", "--first-look"], "--particles"),
+    "first look in a lab cell too small for the budget": (_good, [
+        "--sieve", SIEVE, "--length", "0.1", "--width", "0.1", "--height", "0.03",
+        "--particles", "300", "--first-look"], "--particles"),
+    "first look with a sieve too large for the lab cell": (_good, [
+        "--sieve", SIEVE, "--length", "0.004", "--width", "0.004", "--height", "0.003",
+        "--first-look"], "--sieve"),
     "unknown cell kind": (_good, ["--cell", "hexagonal"], "--cell"),
     "zero particles": (_good, ["--particles", "0"], "--particles"),
     "zero cores": (_good, ["--cores", "0"], "--cores"),

@@ -72,7 +72,13 @@ def _options(function):
 @click.option("--output", type=click.Path(path_type=Path), default=Path("config.toml"),
               show_default=True, help="The config to write.")
 @click.option("--force", is_flag=True, help="Overwrite an existing --output.")
-def init(lab, sieve, shape, particles, cores, hours, density, output, force, **cell):
+@click.option("--first-look", is_flag=True,
+              help="Where --particles cannot fill a cell of ASTM D3080's proportions, write a "
+                   "smaller scene (down to 5.5 largest diameters across, 4.5 high) for a first "
+                   "look at the noise, the cost and the reach; the file says it is no "
+                   "calibration of a material.")
+def init(lab, sieve, shape, particles, cores, hours, density, output, force, first_look,
+         **cell):
     """Write a commented config.toml for calibrating against the lab file --lab.
 
     Every value carries a comment saying why it was chosen and by which rule: the normal
@@ -84,7 +90,8 @@ def init(lab, sieve, shape, particles, cores, hours, density, output, force, **c
     target needs (friction; cohesion when the lab's c is above its error; rolling resistance
     when its phi is beyond smooth spheres); a Jenike sheet's procedure (on the annular cell,
     the ring shear tester's, ASTM D6773). It
-    prints the estimated cost, and with --hours what to trade. Then run
+    prints the estimated cost, and with --hours what to trade. With --first-look a budget
+    below ASTM's proportions gives a smaller scene, said so in the file. Then run
     `yadecal calibrate --plan OUTPUT`. See docs/init.md.
     """
     if output.exists() and not force:
@@ -96,7 +103,8 @@ def init(lab, sieve, shape, particles, cores, hours, density, output, force, **c
         raise InputError(printable(f"--output: {output.parent} is not a directory: create it "
                                    "or write elsewhere"))
     sizes = {name: value for name, value in cell.items() if value is not None}
-    request = Request(lab, sieve, shape, sizes, particles, cores, hours, output, density)
+    request = Request(lab, sieve, shape, sizes, particles, cores, hours, output, density,
+                      first_look)
     try:
         written = initialise(request)
     except InitError as err:

@@ -26,8 +26,9 @@ The [preparation] section lives in yadecal.preparation, with every fact about fi
 import os
 from dataclasses import replace  # tests/test_grooves.py imports it from here
 
-from yadecal.config.annular_checks import check_annulus, check_bars
+from yadecal.config.annular_checks import MIN_SAMPLE_PER_DIAMETER, check_annulus, check_bars
 from yadecal.config.cross_checks import (
+    MIN_SIDES_PER_DIAMETER,
     PRESHEAR_KEYS,
     _check_calibration,
     _check_cell,
@@ -111,7 +112,8 @@ from yadecal.schema import suggest as _suggest
 __all__ = [  # the names imported from yadecal.config, the private ones included
     "ASTM_HEIGHT_PER_DIAMETER", "ASTM_MIN_DIAMETER", "ASTM_SIDES_PER_DIAMETER", "CELL_SHAPES",
     "DEFAULT_RADIUS_REL_FUZZ", "DENSEST_PACKING", "LAB_GIVES", "LOCUS_TARGET_KEYS",
-    "MATERIAL_PARAMETERS", "MAX_JOBS", "MAX_SEED", "MAX_TESTS", "PER_TEST_TARGET_KEYS",
+    "MATERIAL_PARAMETERS", "MAX_JOBS", "MAX_SEED", "MAX_TESTS", "MIN_SAMPLE_PER_DIAMETER",
+    "MIN_SIDES_PER_DIAMETER", "PER_TEST_TARGET_KEYS",
     "PRESHEAR_KEYS",
     "_MAX_FILL", "_MIN_FILL", "_REQUIRED_SECTIONS", "_SECTIONS",
     "BoxSection", "CalibrationSection", "Config", "ConfigError", "ExecutorSection",

@@ -9,7 +9,7 @@ from yadecal.schema import Invalid as _Invalid
 from yadecal.schema import show as _show
 
 BAR_KEYS = ("lid_bars", "floor_bars", "lid_bar_height", "floor_bar_height")
-_MIN_SAMPLE_PER_DIAMETER = 2  # of sample between the lid's bars and the floor's
+MIN_SAMPLE_PER_DIAMETER = 2  # of sample between the lid's bars and the floor's
 
 
 def check_annulus(config: Config) -> None:
@@ -75,14 +75,14 @@ def check_bars(config: Config) -> None:
                            f"{_show(box.height)} m): at most {_show(0.5 * box.height)} m "
                            "(lengths are in metres)")
     between = box.height - heights["lid"] - heights["floor"]
-    least = _MIN_SAMPLE_PER_DIAMETER * largest
+    least = MIN_SAMPLE_PER_DIAMETER * largest
     if between < least:
         given = [f"box.{w}_bar_height" for w in heights
                  if getattr(box, f"{w}_bar_height") is not None]
         raise _Invalid(given[0] if given else "box.height", f"the lid's bars "
                        f"({_show(heights['lid'])} m) and the floor's "
                        f"({_show(heights['floor'])} m) leave {_show(between)} m of sample "
-                       f"between them, less than {_MIN_SAMPLE_PER_DIAMETER} largest diameters "
+                       f"between them, less than {MIN_SAMPLE_PER_DIAMETER} largest diameters "
                        f"({_show(least)} m): shorten the bars or raise box.height")
     _check_bar_counts(config, largest)
 

@@ -11,7 +11,7 @@ from yadecal.config.sieve_table import _row
 from yadecal.schema import Invalid as _Invalid
 from yadecal.schema import show as _show
 
-_MIN_SIDES_PER_DIAMETER = 5  # fewer particles across a side than this and wall effects dominate
+MIN_SIDES_PER_DIAMETER = 5  # fewer particles across a side than this and wall effects dominate
 _MIN_HEIGHT_PER_DIAMETER = 3.5  # each half of the box must hold more than a layer and a half
 
 
@@ -188,8 +188,8 @@ def _check_geometry(config: Config) -> None:
     box, particles = config.box, config.particles
     diameter = particles.largest_diameter()
     limits = {
-        f"1/{_MIN_SIDES_PER_DIAMETER} of the {_ACROSS[box.shape]}":
-        box.narrowest() / _MIN_SIDES_PER_DIAMETER,
+        f"1/{MIN_SIDES_PER_DIAMETER} of the {_ACROSS[box.shape]}":
+        box.narrowest() / MIN_SIDES_PER_DIAMETER,
         f"1/{_MIN_HEIGHT_PER_DIAMETER} of the height": box.height / _MIN_HEIGHT_PER_DIAMETER,
     }
     table = particles.sieve_table()

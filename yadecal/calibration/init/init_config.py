@@ -33,6 +33,9 @@ from yadecal.psd import SieveTable, TableError, read_sieve_csv
 from yadecal.schema import printable
 
 BUDGET_FACTOR = 2  # calibration.max_simulations: twice the expected tests, the estimate rough
+FIRST_LOOK_NOTE = ("--first-look: this scene is below ASTM D3080's proportions, so that "
+                   "--particles fills it: its noise, cost and reach are a first look; for a "
+                   "calibration of the material, run init again without --first-look")
 
 
 @dataclass(frozen=True)
@@ -46,6 +49,7 @@ class Request:
     hours: float | None
     output: Path
     density: float
+    first_look: bool = False  # a scene below ASTM's proportions when the budget needs it
 
 
 @dataclass(frozen=True)
@@ -60,7 +64,8 @@ def initialise(request: Request) -> Written:
     """The config text and what it costs; InitError naming the option on a bad input."""
     facts = read_lab(request.lab)
     sizes = Sizes(_sieve(request.sieve))
-    scene = choose_scene(request.shape, given_cell(request), sizes, request.particles)
+    scene = choose_scene(request.shape, given_cell(request), sizes, request.particles,
+                         request.first_look)
     sections = _scene_sections(request, facts, scene)
     resolved = _resolve(sections, request.output)
     chosen = parameters(resolved)
@@ -73,6 +78,8 @@ def initialise(request: Request) -> Written:
     text = render_toml(_header(request, cost), _calibration(sections, chosen, _budget(cost)))
     config = _read_back(text, request.output)
     messages = cost.describe() + [w for w in [astm_warning(config)] if w]
+    if scene.first_look:
+        messages.append(FIRST_LOOK_NOTE)
     if request.hours is not None and cost.hours > request.hours:
         messages += trades(cost, request.hours, config,
                            lambda count: _fewer(request, sizes, config, count))
@@ -255,7 +262,8 @@ def _fewer(request: Request, sizes: Sizes, config: Config, count: int) -> Cost |
     """The cost of the same config with the scene chosen for a budget of `count`, or None
     when no scale keeps ASTM's proportions."""
     try:
-        scene = choose_scene(request.shape, given_cell(request), sizes, count)
+        scene = choose_scene(request.shape, given_cell(request), sizes, count,
+                             request.first_look)
     except InitError:
         return None
     particles = config.particles

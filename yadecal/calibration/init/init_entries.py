@@ -10,6 +10,7 @@ from yadecal.calibration.init.init_lab import LabFacts
 from yadecal.calibration.init.init_scene import (
     ANNULAR_CORE_DIAMETERS,
     FILL,
+    FIRST_LOOK,
     REFERENCE_RADIUS,
     Scene,
 )
@@ -51,7 +52,8 @@ def box_entries(scene: Scene, shape: str) -> list[Entry]:
     entries = [Entry("shape", shape, f"--cell {shape}")]
     if box.annular:
         return entries + _annulus_entries(scene)
-    why = ("the lab's cell, as given" if scene.lab_cell else
+    why = ("the lab's cell, as given" if scene.lab_cell else _first_look(scene)
+           if scene.first_look else
            f"the smallest cell of ASTM D3080's proportions for the largest sphere "
            f"({scene.sizes.largest * scene.scale * 1e3:.3g} mm): {ASTM_SIDES_PER_DIAMETER} "
            f"largest diameters across (a circular cell at least 50 mm), "
@@ -65,6 +67,14 @@ def box_entries(scene: Scene, shape: str) -> list[Entry]:
     return entries
 
 
+def _first_look(scene: Scene) -> str:
+    return (f"--first-look: the largest cell of ASTM D3080's shape that --particles fills, "
+            f"{scene.sides():.1f} largest diameters across and {scene.heights():.1f} high "
+            f"(the largest sphere: {scene.sizes.largest * 1e3:.3g} mm; ASTM D3080: "
+            f"{ASTM_SIDES_PER_DIAMETER} and {ASTM_HEIGHT_PER_DIAMETER}; the least a first look "
+            f"takes: {FIRST_LOOK.across:g} and {FIRST_LOOK.high:g}), rounded up to 0.1 mm")
+
+
 def _annulus_entries(scene: Scene) -> list[Entry]:
     """The ring shear tester's annulus: the lab's, or the smallest of ASTM D3080's
     proportions across its width (the config's ASTM warning asks them of the annulus)."""
@@ -76,6 +86,12 @@ def _annulus_entries(scene: Scene) -> list[Entry]:
         return [Entry("inner_diameter", box.inner_diameter, "m; the lab's annulus, as given"),
                 Entry("outer_diameter", box.outer_diameter, "m; as given"),
                 Entry("height", box.height, "m; the sample from floor to lid, as given"), bars]
+    if scene.first_look:
+        return [Entry("inner_diameter", box.inner_diameter, f"m; a narrow core, "
+                      f"{ANNULAR_CORE_DIAMETERS} largest diameters; {_first_look(scene)}"),
+                Entry("outer_diameter", box.outer_diameter, "m; the core and twice the "
+                      "annulus's width (across it, as the config's ASTM warning counts)"),
+                Entry("height", box.height, "m; the sample from floor to lid"), bars]
     return [
         Entry("inner_diameter", box.inner_diameter, f"m; a narrow core, "
               f"{ANNULAR_CORE_DIAMETERS} largest diameters (the largest sphere: "

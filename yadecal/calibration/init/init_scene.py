@@ -1,7 +1,8 @@
 """The scene `yadecal init` chooses: the cell, the spheres' size (or coarse-graining factor)
 and count, each by the rules the config already checks (config/: the fill range, ASTM
 D3080's proportions, across an annulus's width for the annular cell), so the written config
-passes them by construction."""
+passes them by construction. `--first-look` relaxes the proportions to the least the config
+accepts, for a scene small enough to look at the cost, the noise and the reach."""
 
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ from yadecal.config import (
     ASTM_MIN_DIAMETER,
     ASTM_SIDES_PER_DIAMETER,
     DEFAULT_RADIUS_REL_FUZZ,
+    MIN_SAMPLE_PER_DIAMETER,
+    MIN_SIDES_PER_DIAMETER,
     BoxSection,
 )
 from yadecal.psd import SieveTable
@@ -27,6 +30,32 @@ _MARGIN = 1.001  # so that a size exactly on the grid still rounds above the pro
 # The smallest annulus's core, in largest diameters: a narrow one (the core adds volume and no
 # width; campaigns/tiny_annular.toml's is 1.8), wide enough for the inner wall's staves.
 ANNULAR_CORE_DIAMETERS = 2
+
+
+@dataclass(frozen=True)
+class Proportions:
+    """A cell's least size in largest diameters: across its narrowest inner size (an
+    annulus: its width) and high; a circular cell's least diameter, m."""
+
+    across: float
+    high: float
+    least_diameter: float
+    name: str  # whose, as "ASTM D3080's"
+
+    def words(self, shape: str) -> str:
+        core = (f" round a core of {ANNULAR_CORE_DIAMETERS}" if shape == "annular" else "")
+        wide = "wide" if shape == "annular" else "across"
+        return (f"{self.name} proportions: {self.across:g} largest diameters {wide}{core}, "
+                f"{self.high:g} high")
+
+
+ASTM = Proportions(ASTM_SIDES_PER_DIAMETER, ASTM_HEIGHT_PER_DIAMETER, ASTM_MIN_DIAMETER,
+                   "ASTM D3080's")
+# --first-look: the least the config accepts (config/cross_checks: 5 across, and an annulus's
+# 2 largest diameters of sample between its bars, one high each: 4, above the 3.5 of a split
+# cell's halves); smallest_cell rounds up, so a written cell is just above them.
+FIRST_LOOK = Proportions(MIN_SIDES_PER_DIAMETER, MIN_SAMPLE_PER_DIAMETER + 2, 0.0,
+                         "a first look's")
 
 
 @dataclass(frozen=True)
@@ -65,6 +94,7 @@ class Scene:
     scale: float  # the sizes' factor: size_scale with a table, radius / REFERENCE_RADIUS without
     count: int
     lab_cell: bool  # the cell's sizes were given
+    first_look: bool = False  # below ASTM's proportions, as --first-look allows
 
     @property
     def fill(self) -> float:
@@ -96,15 +126,14 @@ def _round_scale(scale: float) -> float:
     return math.ceil(scale * 10**digits - 1e-9) / 10**digits
 
 
-def smallest_cell(shape: str, largest: float) -> BoxSection:
-    """The smallest cell of ASTM D3080's proportions for spheres up to `largest` m: sides of
-    ASTM_SIDES_PER_DIAMETER of them (a circular cell at least ASTM_MIN_DIAMETER across; an
-    annulus that wide round a core of ANNULAR_CORE_DIAMETERS), a height of
-    ASTM_HEIGHT_PER_DIAMETER."""
-    side = _up(ASTM_SIDES_PER_DIAMETER * largest * _MARGIN)
-    height = _up(ASTM_HEIGHT_PER_DIAMETER * largest * _MARGIN)
+def smallest_cell(shape: str, largest: float, rule: Proportions = ASTM) -> BoxSection:
+    """The smallest cell of `rule`'s proportions for spheres up to `largest` m: `across` of
+    them (a circular cell at least `least_diameter`; an annulus that wide round a core of
+    ANNULAR_CORE_DIAMETERS), `high` of them high."""
+    side = _up(rule.across * largest * _MARGIN)
+    height = _up(rule.high * largest * _MARGIN)
     if shape == "circular":
-        return BoxSection(shape=shape, diameter=max(side, ASTM_MIN_DIAMETER), height=height)
+        return BoxSection(shape=shape, diameter=max(side, rule.least_diameter), height=height)
     if shape == "annular":
         core = _up(ANNULAR_CORE_DIAMETERS * largest)
         return BoxSection(shape=shape, inner_diameter=core,
@@ -112,19 +141,12 @@ def smallest_cell(shape: str, largest: float) -> BoxSection:
     return BoxSection(shape=shape, length=side, width=side, height=height)
 
 
-def proportions(shape: str) -> str:
-    """ASTM's proportions for a cell kind, in words."""
-    if shape == "annular":
-        return (f"an annulus {ASTM_SIDES_PER_DIAMETER} largest diameters wide round a core of "
-                f"{ANNULAR_CORE_DIAMETERS}, {ASTM_HEIGHT_PER_DIAMETER} high")
-    return f"{ASTM_SIDES_PER_DIAMETER} largest diameters across, {ASTM_HEIGHT_PER_DIAMETER} high"
-
-
-def choose_scene(shape: str, cell: BoxSection | None, sizes: Sizes, budget: int) -> Scene:
-    """The cell and the spheres; InitError when no scale keeps ASTM's proportions within the
-    budget of `--particles`."""
+def choose_scene(shape: str, cell: BoxSection | None, sizes: Sizes, budget: int,
+                 first_look: bool = False) -> Scene:
+    """The cell and the spheres; InitError when no scale keeps ASTM's proportions (with
+    `first_look`, a first look's) within the budget of `--particles`."""
     if cell is not None:
-        return _in_lab_cell(cell, sizes, budget)
+        return _in_lab_cell(cell, sizes, budget, FIRST_LOOK if first_look else ASTM)
     scene = _in_smallest_cell(shape, sizes, 1.0)  # the sieve's sizes, or the reference's
     if scene.count <= budget:
         return scene
@@ -134,10 +156,12 @@ def choose_scene(shape: str, cell: BoxSection | None, sizes: Sizes, budget: int)
         scene = _in_smallest_cell(shape, sizes, scale)
         if scene.count <= budget:
             return scene
-    raise InitError(f"--particles: {budget} spheres cannot fill a cell of ASTM D3080's "
-                    f"proportions ({proportions(shape)}) at a solid fraction of {FILL:.2f} at "
-                    f"any size scale: it takes {scene.count}; raise --particles to "
-                    f"{scene.count}")
+    if first_look:
+        return _first_look_cell(shape, sizes, budget)
+    raise InitError(f"--particles: {budget} spheres cannot fill a cell of "
+                    f"{ASTM.words(shape)}, at a solid fraction of {FILL:.2f} at any size "
+                    f"scale: it takes {scene.count}; raise --particles to {scene.count}, or "
+                    "give --first-look for a smaller scene to look at the cost and the reach")
 
 
 def _in_smallest_cell(shape: str, sizes: Sizes, scale: float) -> Scene:
@@ -145,30 +169,54 @@ def _in_smallest_cell(shape: str, sizes: Sizes, scale: float) -> Scene:
     return Scene(box, sizes, scale, _count(box, sizes, scale), lab_cell=False)
 
 
-def _in_lab_cell(box: BoxSection, sizes: Sizes, budget: int) -> Scene:
+def _first_look_cell(shape: str, sizes: Sizes, budget: int) -> Scene:
+    """The largest cell between a first look's proportions and ASTM's, both sizes moved in
+    step, that the budget fills at the spheres' own size (no 50 mm for a circular cell)."""
+    def scene(share: float) -> Scene:
+        rule = Proportions(FIRST_LOOK.across + share * (ASTM.across - FIRST_LOOK.across),
+                           FIRST_LOOK.high + share * (ASTM.high - FIRST_LOOK.high), 0.0,
+                           FIRST_LOOK.name)
+        box = smallest_cell(shape, sizes.largest, rule)
+        return Scene(box, sizes, 1.0, _count(box, sizes, 1.0), False, first_look=True)
+
+    least = scene(0.0)
+    if least.count > budget:
+        raise InitError(f"--particles: {budget} spheres cannot fill even a cell of "
+                        f"{FIRST_LOOK.words(shape)} (the least the config accepts), at a "
+                        f"solid fraction of {FILL:.2f}: it takes {least.count}; raise "
+                        f"--particles to {least.count}")
+    low, high = 0.0, 1.0  # the share of the way to ASTM's proportions; scene(1) is too many
+    for _ in range(30):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if scene(middle).count <= budget else (low, middle)
+    return scene(low)
+
+
+def _in_lab_cell(box: BoxSection, sizes: Sizes, budget: int, rule: Proportions) -> Scene:
     """The budget fills the lab's cell: a sieve table is coarse-grained until it does (never
-    below scale 1), uniform spheres are sized to it; the scaled spheres must keep ASTM's
+    below scale 1), uniform spheres are sized to it; the scaled spheres must keep `rule`'s
     proportions in it."""
     at_one = FILL * volume(box) / sizes.mean_volume
     wanted = (at_one / budget) ** (1.0 / 3.0)
     scale = _round_scale(max(wanted, 1.0) if sizes.table is not None else wanted)
-    most = min(box.narrowest() / ASTM_SIDES_PER_DIAMETER,
-               box.height / ASTM_HEIGHT_PER_DIAMETER) / sizes.largest
+    most = min(box.narrowest() / rule.across, box.height / rule.high) / sizes.largest
     if scale > most:
         across = "the annulus's width" if box.annular else "the cell's narrowest size"
         if most < 1.0 and sizes.table is not None:
             raise InitError(f"--sieve: its largest size, {sizes.largest:g} m, is more than "
-                            f"1/{ASTM_SIDES_PER_DIAMETER} of {across} or "
-                            f"1/{ASTM_HEIGHT_PER_DIAMETER} of its height at scale 1 already: "
-                            "give the cell's real sizes (in m), or a larger cell")
+                            f"1/{rule.across:g} of {across} or 1/{rule.high:g} of its height "
+                            f"at scale 1 already ({rule.name} proportions): give the cell's "
+                            "real sizes (in m), or a larger cell")
         least = math.ceil(at_one / most**3 * 1.01)
+        hint = "" if rule is FIRST_LOOK else ", or --first-look for a first look"
         raise InitError(f"--particles: {budget} spheres fill this cell only as spheres "
                         f"{scale:g} times the {'sieve' if sizes.table else 'reference'} size, "
-                        f"fewer than {ASTM_SIDES_PER_DIAMETER} largest diameters across "
-                        f"{across} or {ASTM_HEIGHT_PER_DIAMETER} high (ASTM D3080): raise "
-                        f"--particles to at least {least}, or give a smaller cell")
+                        f"fewer than {rule.across:g} largest diameters across {across} or "
+                        f"{rule.high:g} high ({rule.name} proportions): raise --particles to "
+                        f"at least {least}, or give a smaller cell{hint}")
     count = min(_count(box, sizes, scale), budget)
-    return Scene(box, sizes, scale, count, lab_cell=True)
+    scene = Scene(box, sizes, scale, count, lab_cell=True)
+    return replace(scene, first_look=scene.sides() < ASTM.across or scene.heights() < ASTM.high)
 
 
 def with_lower_half(box: BoxSection, lower: float | None) -> BoxSection:
