@@ -21,7 +21,7 @@ from yadecal.sim.log_columns import force_log_columns
 from yadecal.sim.outcomes import FailureKind
 
 SHEAR_TEMPLATE = "shear_test.py.j2"  # the phases; each cell kind is a part of its own (cells)
-GRAVITY = 9.81  # m/s2, the scripts' own
+GRAVITY = 9.81  # m/s2: the scripts' (rendered into them) and the estimates'
 REFERENCE_TIMESTEP_SAFETY = 0.5  # the default shear.timestep_safety; budgets are set for it
 
 
@@ -138,6 +138,7 @@ def _config_values(config: Config) -> dict:
         "r_min": config.particles.smallest_radius(),
         "r_mean": config.particles.mean_radius(),
         "solid_volume": config.particles.solid_volume(),
+        "gravity": GRAVITY,
         "psd_curve_points": CURVE_POINTS,
         "material": config.material,
         "friction_rad": math.radians(config.material.friction_deg),
