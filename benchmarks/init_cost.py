@@ -8,10 +8,10 @@ pilot line (every normal stress x repeat, at the start point, as `calibrate --pl
 measures first) runs through `yadecal shear` on --jobs processes. The measured core-seconds
 per test (the line's wall time x jobs / its tests) over the estimate's seconds per test is
 reported per size, and the ratio's median and min-max over the sizes. Real YADE; the
-default cells hold about 1,850, 3,700 and 7,400 spheres, and the estimate puts their three
-lines at about 1 h 40 min on 2 cores (init prints each one's):
+default cells hold 1,853, 3,700 and 4,963 spheres, and the estimate puts their three lines
+at about 2 h 35 min on 2 cores (init prints each one's; the first two are the ones measured):
 
-    python3 -m benchmarks.init_cost [--cells 0.0101x0.0061,0.0127x0.0077,0.016x0.0097]
+    python3 -m benchmarks.init_cost [--cells 0.0101x0.0061,0.0127x0.0077,0.014x0.0085]
         [--particles 20000] [--jobs 2]
 """
 
@@ -28,8 +28,8 @@ from yadecal.calibration.init.init_config import Request, Written, initialise
 ROOT = Path(__file__).resolve().parent.parent
 LAB = ROOT / "campaigns" / "lab_example"
 # side x height, m: the smallest ASTM cell of the sieve's 1 mm (init's own choice), then
-# about twice and four times its volume, the proportions kept
-CELLS = "0.0101x0.0061,0.0127x0.0077,0.016x0.0097"
+# about twice and 2.7 times its volume, the proportions kept
+CELLS = "0.0101x0.0061,0.0127x0.0077,0.014x0.0085"
 
 
 def cells(text: str) -> list[tuple[float, float]]:

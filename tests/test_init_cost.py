@@ -1,6 +1,7 @@
 """`yadecal init`'s cost estimate against the measured runs it was fitted to: init_cost.py's
-line (benchmarks/results/init_cost.json and the README's reading of its run stores) and
-scaling_astm's three scenes (benchmarks/results/scaling_astm.json). No YADE."""
+lines at two sizes and its repeat (benchmarks/results/init_cost.json, init_cost_repeat.json,
+and the README's reading of their run stores) and scaling_astm's three scenes
+(benchmarks/results/scaling_astm.json). No YADE."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from tests.conftest import ROOT
 from tests.init_sheets import jenike_sheet
 from yadecal.calibration.init.init_config import Request, initialise
 from yadecal.calibration.init.init_cost import (
-    MEASURED_AT,
+    MEASURED_COUNTS,
     MEASURED_US,
     STEP_COST_US,
     one_test_steps,
@@ -39,12 +40,17 @@ def benchmark_scene(tmp_path_factory):
                               2000, 2, None, output, 2600.0))
 
 
-def test_the_estimate_is_the_measured_cost_of_init_cost_s_line(benchmark_scene):
-    rows = json.loads((RESULTS / "init_cost.json").read_text())["rows"]
-    cost = benchmark_scene.cost
-    assert cost.count == rows[0]["spheres"] == MEASURED_AT
-    for row in rows:
-        assert 0.9 < row["measured_s"] / cost.seconds_per_test < 1.1, row
+def _rows() -> list[dict]:
+    return [row for name in ("init_cost.json", "init_cost_repeat.json")
+            for row in json.loads((RESULTS / name).read_text())["rows"]]
+
+
+@pytest.mark.parametrize("row", _rows(), ids=lambda row: row["cell_mm"])
+def test_the_estimate_is_the_measured_cost_of_init_cost_s_lines(tmp_path, row):
+    side, height = (float(v) / 1e3 for v in row["cell_mm"].removesuffix("mm").split("x"))
+    written = benchmark.write_config(side, height, 20_000, 2, tmp_path / "c.toml")
+    assert written.cost.count == row["spheres"]
+    assert 0.9 < row["measured_s"] / written.cost.seconds_per_test < 1.1, row
 
 
 def test_its_steps_are_the_measured_steps(benchmark_scene):
@@ -68,9 +74,11 @@ def test_settling_follows_the_fall_in_scaling_astm_s_scenes(row):
     assert settle_steps(config) == pytest.approx(row["settle_steps"], rel=0.05)
 
 
-def test_a_particle_step_costs_init_cost_s_figure_grown_as_step_cost_s():
-    assert us_per_step(MEASURED_AT) == pytest.approx(MEASURED_US)
-    assert us_per_step(440) == pytest.approx(MEASURED_US)  # held below: 0.39-0.40 measured
+def test_a_particle_step_costs_init_cost_s_figures_grown_as_step_cost_s_beyond():
+    for count, us in zip(MEASURED_COUNTS, MEASURED_US, strict=True):
+        assert us_per_step(count) == pytest.approx(us)
+    assert us_per_step(440) == pytest.approx(MEASURED_US[0])  # held below
+    assert MEASURED_US[0] < us_per_step(2_500) < MEASURED_US[1]
     assert us_per_step(10_000) / us_per_step(5_000) == pytest.approx(
         STEP_COST_US[2] / STEP_COST_US[1])
 
@@ -100,5 +108,5 @@ def test_the_benchmark_writes_a_config_per_cell_size(tmp_path):
         assert config.particles.size_scale == 1.0  # the sieve's own size: the budget is above
         counts.append(config.particles.count)
         assert written.cost.count == config.particles.count
-    assert counts[0] == MEASURED_AT  # the scene measured so far, then larger ones
+    assert counts[:2] == list(MEASURED_COUNTS)  # the scenes measured, then larger ones
     assert len(set(counts)) == len(sizes) >= 2 and counts == sorted(counts)

@@ -19,20 +19,19 @@ from yadecal.sim.scripts import GRAVITY, Protocol
 
 # Measured figures, each from benchmarks/README.md and the result file named.
 #
-# A particle-step's cost, us, one thread. Its growth with the count (the contact loop's
-# working set) is step_cost.py's: 0.82 / 1.23 / 1.74 us at 1,500 / 5,000 / 10,000 spheres
-# (results/step_cost.md: the ASTM scene's shear, with bonds, on an Intel Xeon). Its level is
-# init_cost.py's: 0.41 us at 1,853 spheres (results/init_cost.md, the README's reading of its
-# run stores: 108 s for 143,000 consolidation and shear steps, start-up included; no bonds,
-# an AMD EPYC), 0.46 of step_cost's there. Not a bonded and an unbonded figure: in one run
-# (results/scaling_astm.md) the consolidation, before any bond forms, cost 0.76-1.01 of the
-# bonded shear per particle-step (0.98 and 0.97 us at 1,500 spheres, 1.37 and 1.80 at 5,000,
-# 2.13 and 2.29 at 10,000), so the 2.2x between the two is the machines' and the scenes'.
-# circular_cell.py, on init_cost's machine, measured 0.39-0.40 us for 440 spheres
-# (results/circular_cell.md): held below the counts measured.
+# A particle-step's cost, us, one thread, as init_cost.py measured it on one machine (an AMD
+# EPYC) within one hour (results/init_cost.md and init_cost_repeat.md: a line's core-seconds
+# per test, less its start-ups, over its weighted steps below; no bonds): 0.61 us at 1,853
+# spheres (0.615 and 0.604 in two runs) and 1.36 at 3,700, linear in log(count) between them
+# and held below; beyond 3,700, not measured there, grown as step_cost.py's 0.82 / 1.23 / 1.74
+# us at 1,500 / 5,000 / 10,000 spheres (results/step_cost.md: the ASTM scene's bonded shear,
+# an Intel Xeon). The same machine ran the 1,853-sphere line at 0.41 us five hours before
+# (benchmarks/README.md): its speed varies by that much, and `calibrate --plan` measures it.
+# Not a bonded and an unbonded figure: in one run (results/scaling_astm.md) the consolidation,
+# before any bond forms, cost 0.76-1.01 of the bonded shear per particle-step.
+MEASURED_COUNTS, MEASURED_US = (1_853, 3_700), (0.61, 1.36)
 STEP_COST_US = (0.82, 1.23, 1.74)
 _SIZES = (1_500, 5_000, 10_000)
-MEASURED_US, MEASURED_AT = 0.41, 1_853
 # Settling spheres touch fewer others: settling cost 0.45 / 0.45 / 0.48 of the consolidation
 # per particle-step at 1,500 / 5,000 / 10,000 spheres (results/scaling_astm.md).
 SETTLE_COST_SHARE = 0.45
@@ -48,9 +47,9 @@ CALM_S = 0.014
 CONSOLIDATE_STEPS = (12_400, 13_800, 15_600)
 STARTUP_S = 1.26  # s: starting YADE's interpreter, per process (results/scaling_astm.md)
 NOISE_AT_600 = 0.117  # sd of one test's peak over its mean at 600 spheres (peak_estimators)
-FIGURES = ("benchmarks/README.md: init_cost.py (0.41 us per particle-step at 1,853 spheres; "
-           "72,800 settling and 14,000 consolidating steps), step_cost.py (its growth with the "
-           "count: 0.82 / 1.23 / 1.74 us at 1,500 / 5,000 / 10,000 spheres), scaling_astm "
+FIGURES = ("benchmarks/README.md: init_cost.py (0.61 / 1.36 us per particle-step at 1,853 / "
+           "3,700 spheres; 72,800 settling and 14,000 consolidating steps), step_cost.py (the "
+           "growth beyond: 1.23 / 1.74 us at 5,000 / 10,000 spheres), scaling_astm "
            "(settling's calm and cost share, 12,400-15,600 consolidating steps), "
            "peak_estimators.py (one test's peak varies by 0.117 of itself at 600 spheres; "
            "taken as 1/sqrt(count))")
@@ -62,10 +61,12 @@ def _at(count: int, values: tuple[float, ...]) -> float:
 
 
 def us_per_step(count: int) -> float:
-    """The cost of a particle-step at `count` spheres: init_cost's level, step_cost's growth
-    (held below MEASURED_AT)."""
-    return MEASURED_US * _at(max(count, MEASURED_AT), STEP_COST_US) / _at(MEASURED_AT,
-                                                                          STEP_COST_US)
+    """The cost of a particle-step at `count` spheres: init_cost's, linear in log(count)
+    between its sizes and held below them; beyond them grown as step_cost's."""
+    largest = MEASURED_COUNTS[-1]
+    if count <= largest:
+        return float(np.interp(math.log(count), np.log(MEASURED_COUNTS), MEASURED_US))
+    return MEASURED_US[-1] * _at(count, STEP_COST_US) / _at(largest, STEP_COST_US)
 
 
 @dataclass(frozen=True)
