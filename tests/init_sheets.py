@@ -23,6 +23,15 @@ def line_sheet(path: Path, phi_deg: float, c_pa: float, density: bool = False) -
     return _write(path, rows)
 
 
+def few_tests_sheet(path: Path, phi_deg: float) -> Path:
+    """One cohesionless test at each of three stresses: the smallest sheet init takes, so the
+    plan's lines are 3 tests, and friction its only parameter."""
+    slope = math.tan(math.radians(phi_deg))
+    rows = ["normal_stress_pa,peak_shear_stress_pa"]
+    rows += [f"{sigma},{slope * sigma * NOISE[j]:.1f}" for j, sigma in enumerate(STRESSES[:3])]
+    return _write(path, rows)
+
+
 def curves_sheet(path: Path, phi_deg: float, c_pa: float, travel: float = 0.003) -> Path:
     slope = math.tan(math.radians(phi_deg))
     rows = ["sample,normal_stress_pa,shear_displacement_m,shear_stress_pa"]

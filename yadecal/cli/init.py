@@ -10,6 +10,7 @@ import click
 
 from yadecal.calibration.init.init_config import Request, initialise
 from yadecal.calibration.init.init_lab import InitError
+from yadecal.calibration.init.init_scene import FIRST_LOOK
 from yadecal.cli.common import InputError
 from yadecal.config import MAX_JOBS, printable
 
@@ -74,9 +75,9 @@ def _options(function):
 @click.option("--force", is_flag=True, help="Overwrite an existing --output.")
 @click.option("--first-look", is_flag=True,
               help="Where --particles cannot fill a cell of ASTM D3080's proportions, write a "
-                   "smaller scene (down to 5.5 largest diameters across, 4.5 high) for a first "
-                   "look at the noise, the cost and the reach; the file says it is no "
-                   "calibration of a material.")
+                   f"smaller scene (down to {FIRST_LOOK.across:g} largest diameters across, "
+                   f"{FIRST_LOOK.high:g} high) for a first look at the noise, the cost and the "
+                   "reach; the file says it is no calibration of a material.")
 def init(lab, sieve, shape, particles, cores, hours, density, output, force, first_look,
          **cell):
     """Write a commented config.toml for calibrating against the lab file --lab.

@@ -216,7 +216,8 @@ def _in_lab_cell(box: BoxSection, sizes: Sizes, budget: int, rule: Proportions) 
                         f"at least {least}, or give a smaller cell{hint}")
     count = min(_count(box, sizes, scale), budget)
     scene = Scene(box, sizes, scale, count, lab_cell=True)
-    return replace(scene, first_look=scene.sides() < ASTM.across or scene.heights() < ASTM.high)
+    below = scene.sides() < ASTM.across or scene.heights() < ASTM.high
+    return replace(scene, first_look=rule is FIRST_LOOK and below)
 
 
 def with_lower_half(box: BoxSection, lower: float | None) -> BoxSection:
